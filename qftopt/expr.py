@@ -16,6 +16,7 @@ The tree is evaluated by interchangeable *backends*: an object with the methods 
 from __future__ import annotations
 
 import ast
+import weakref
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
@@ -125,7 +126,37 @@ def _finite(value: int | float, path: str, context: str = "") -> float:
     return out
 
 
+_INTERNED: "weakref.WeakValueDictionary" = weakref.WeakValueDictionary()
+
+
+def _intern(node: Node) -> Node:
+    """The one live tree structurally equal to ``node`` (hash-consing).
+
+    Equal sub-expressions of different blocks, ``1 + LO + LI`` in both ``T`` and ``TD``, become
+    the same object, so an identity-keyed :func:`evaluate` cache evaluates them once. Children
+    are interned first, so the key holds their identities (valid while the parent lives).
+    """
+    if isinstance(node, Num):
+        key = ("n", node.value.hex())
+    elif isinstance(node, Name):
+        key = ("v", node.id)
+    elif isinstance(node, Bin):
+        key = ("b", node.op, id(node.left), id(node.right))
+    elif isinstance(node, Neg):
+        key = ("u", id(node.operand))
+    else:
+        key = ("p", id(node.base), node.exponent)
+    found = _INTERNED.get(key)
+    if found is None:
+        _INTERNED[key] = found = node
+    return found
+
+
 def _convert(node: ast.AST, text: str, path: str, depth: int = 0) -> Node:
+    return _intern(_convert_raw(node, text, path, depth))
+
+
+def _convert_raw(node: ast.AST, text: str, path: str, depth: int) -> Node:
     if depth > MAX_DEPTH:
         raise SpecError(f"in {text[:40]!r}...: the expression is nested more than {MAX_DEPTH} levels deep", path)
     if isinstance(node, ast.Constant):
@@ -253,7 +284,39 @@ class Ops:
         return result
 
 
-def evaluate(node: Node, ops: Ops, leaf: Callable[[str], Any], cache: dict | None = None) -> Any:
+def shared_subtrees(roots, blocks: Mapping[str, Node]) -> set[int]:
+    """Identities of the sub-trees reached more than once from ``roots`` (blocks followed by name).
+
+    Caching only these in :func:`evaluate` saves the repeated work without holding every
+    intermediate array alive (which costs more in memory traffic than it saves).
+    """
+    seen: set[int] = set()
+    shared: set[int] = set()
+    done_blocks: set[str] = set()
+    stack = list(roots)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, Num):
+            continue
+        if id(node) in seen:
+            shared.add(id(node))
+            continue
+        seen.add(id(node))
+        if isinstance(node, Name):
+            if node.id in blocks and node.id not in done_blocks:
+                done_blocks.add(node.id)
+                stack.append(blocks[node.id])
+        elif isinstance(node, Bin):
+            stack += [node.left, node.right]
+        elif isinstance(node, Neg):
+            stack.append(node.operand)
+        elif isinstance(node, Pow):
+            stack.append(node.base)
+    return shared
+
+
+def evaluate(node: Node, ops: Ops, leaf: Callable[[str], Any], cache: dict | None = None,
+             keep: set | None = None) -> Any:
     """Evaluate a tree with a backend.
 
     Parameters
@@ -265,25 +328,28 @@ def evaluate(node: Node, ops: Ops, leaf: Callable[[str], Any], cache: dict | Non
     leaf : callable
         ``leaf(name)`` returns the backend value of a name (``s`` included).
     cache : dict, optional
-        Memo of already evaluated sub-trees (keyed by the frozen node), shared across calls
-        to evaluate common sub-expressions once.
+        Memo of already evaluated sub-trees, keyed by node identity, shared across calls to
+        evaluate common sub-expressions once (parsed trees are interned, so equal
+        sub-expressions are the same object). Valid for one ``leaf`` only.
+    keep : set of int, optional
+        Store in ``cache`` only these node identities (:func:`shared_subtrees`); all if ``None``.
     """
-    if cache is not None and node in cache:
-        return cache[node]
+    if cache is not None and id(node) in cache:
+        return cache[id(node)]
     if isinstance(node, Num):
         out = ops.const(node.value)
     elif isinstance(node, Name):
         out = leaf(node.id)
     elif isinstance(node, Neg):
-        out = ops.neg(evaluate(node.operand, ops, leaf, cache))
+        out = ops.neg(evaluate(node.operand, ops, leaf, cache, keep))
     elif isinstance(node, Pow):
-        out = ops.power(evaluate(node.base, ops, leaf, cache), node.exponent)
+        out = ops.power(evaluate(node.base, ops, leaf, cache, keep), node.exponent)
     else:
-        a = evaluate(node.left, ops, leaf, cache)
-        b = evaluate(node.right, ops, leaf, cache)
+        a = evaluate(node.left, ops, leaf, cache, keep)
+        b = evaluate(node.right, ops, leaf, cache, keep)
         out = {"+": ops.add, "-": ops.sub, "*": ops.mul, "/": ops.div}[node.op](a, b)
-    if cache is not None:
-        cache[node] = out
+    if cache is not None and (keep is None or id(node) in keep):
+        cache[id(node)] = out
     return out
 
 

@@ -17,10 +17,18 @@ from .members import Family
 from .spec import Spec
 from .zpk import ZpkOps, s_variable
 
-MAX_CHUNK_ELEMENTS = 500_000
+MAX_CHUNK_ELEMENTS = 16_384
+"""Members × frequencies per chunk of :func:`frequency_response` (at least 8 members): the
+complex temporaries (256 kB) stay in the CPU cache, about 2× faster on the paper's family
+than chunks of 500 000 (measured 268 ms vs 564 ms for 4033 members × 801 points)."""
 
 
-def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, cache: dict):
+def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, cache: dict,
+                  subtrees: dict | None = None, keep: set | None = None):
+    """``leaf(name)`` for :func:`qftopt.expr.evaluate`: member values, tunables, blocks (memoized
+    in ``cache``); with ``subtrees``, equal sub-expressions of different blocks (``1 + LO + LI``
+    in both ``T`` and ``TD``) are evaluated once too (only those in ``keep``)."""
+
     def leaf(name: str):
         if name == ex.S:
             return s_value
@@ -30,7 +38,7 @@ def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, ca
             return design[name]
         if name in cache:
             return cache[name]
-        out = ex.evaluate(spec.blocks[name], ops, leaf)
+        out = ex.evaluate(spec.blocks[name], ops, leaf, subtrees, keep)
         cache[name] = out
         return out
 
@@ -70,20 +78,23 @@ def frequency_response(
     n, m = len(family), len(omega)
     overrides = {k: np.asarray(v) for k, v in (overrides or {}).items()}
     out = {k: np.empty((n, m), dtype=complex) for k in nodes}
-    chunk = max(1, MAX_CHUNK_ELEMENTS // max(m, 1))
+    chunk = max(8, MAX_CHUNK_ELEMENTS // max(m, 1))
     s = 1j * omega[None, :]
+    keep = ex.shared_subtrees(nodes.values(), spec.blocks)
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
         values = {k: v[start:stop, None] for k, v in family.values.items()}
         cache: dict = {k: (v[start:stop] if v.ndim == 2 and v.shape[0] == n > 1 else v) for k, v in overrides.items()}
-        leaf = _leaf_factory(spec, values, design, s, ex.NUMPY, cache)
+        subtrees: dict = {}
+        leaf = _leaf_factory(spec, values, design, s, ex.NUMPY, cache, subtrees, keep)
         with np.errstate(all="ignore"):
             for key, node in nodes.items():
-                val = ex.evaluate(node, ex.NUMPY, leaf)
+                val = ex.evaluate(node, ex.NUMPY, leaf, subtrees, keep)
                 out[key][start:stop] = np.broadcast_to(val, (stop - start, m))
         # ``leaf`` refers to itself (a reference cycle): without this the chunk's block values
         # would live until the next garbage collection, and memory would grow with the family.
         cache.clear()
+        subtrees.clear()
     if not overrides:  # the exact forms know nothing of the overrides
         for key, node in nodes.items():
             _repair_non_finite(spec, family, design, key, node, omega, out[key])
@@ -147,11 +158,13 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
     n = len(family)
     ops = ZpkOps(n)
     cache: dict = {}
-    leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache)
+    subtrees: dict = {}
+    keep = ex.shared_subtrees(nodes.values(), spec.blocks)
+    leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep)
     out = {}
     for key, node in nodes.items():
         try:
-            out[key] = ops.lift(ex.evaluate(node, ops, leaf))
+            out[key] = ops.lift(ex.evaluate(node, ops, leaf, subtrees, keep))
         except ZeroDivisionError:
             raise SpecError(f"{key}: division by the zero function for some member; check the blocks",
                             "blocks") from None

@@ -98,73 +98,100 @@ def check_stability(spec: Spec, family: Family, design: dict, nodes: dict, descr
                 {"member": describe(int(i)), "function": name, "max_real_pole": float(max_re[i])}
             )
         bad_any |= unstable
-        _nyquist(spec, family, design, name, nodes[name], tf, result, describe)
+    _nyquist(spec, family, design, nodes, tfs, result, describe)
     result.unstable_count = int(bad_any.sum())
     result.stable = not bad_any.any()
     return result
 
 
-def _nyquist(spec, family, design, name, node, tf, result, describe) -> None:
-    zeros, poles = tf.zeros, tf.poles
-    applicable = ~(_on_axis(zeros) & (zeros != 0)).any(axis=1) & ~_on_axis(poles).any(axis=1)
-    applicable &= tf.k != 0
-    result.nyquist_skipped += int((~applicable).sum())
-    k_origin = (zeros == 0).sum(axis=1) - (poles == 0).sum(axis=1)
-    count_zpk = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - (
-        np.nan_to_num(zeros.real, nan=-1.0) > 0
-    ).sum(axis=1)
-    mags = np.abs(np.concatenate([zeros, poles], axis=1))
-    mags = np.where(np.isnan(mags) | (mags == 0), np.nan, mags)
-    if np.all(np.isnan(mags)):
-        lo, hi = 1e-3, 1e3
-    else:
-        lo, hi = np.nanmin(mags) * 1e-3, np.nanmax(mags) * 1e3
-        if hi / lo > 1e16:  # degenerate families: keep the sweep bounded (16 decades)
-            mid = np.sqrt(lo * hi)
-            lo, hi = mid * 1e-8, mid * 1e8
-    idx = np.where(applicable)[0]
-    if len(idx) == 0:
-        return
-    count_freq = np.zeros(len(idx), dtype=int)
-    todo = np.arange(len(idx))
-    for ppd in NYQUIST_DENSITIES:
-        omega = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * ppd) + 1)
-        step = max(1, CHUNK_ELEMENTS // len(omega))
-        unresolved = np.zeros(len(todo), dtype=bool)
-        for start in range(0, len(todo), step):  # chunks of members: memory stays bounded
-            part = todo[start:start + step]
-            counts, resolved = _argument_count(spec, family.take(idx[part]), design, name, node, omega,
-                                               k_origin[idx[part]], ppd)
-            count_freq[part[resolved]] = counts[resolved]
-            unresolved[start:start + len(part)] = ~resolved
-        todo = todo[unresolved]
-        if len(todo) == 0:
-            break
-    differ = count_freq != count_zpk[idx]
-    if differ.any():
-        result.nyquist_agrees = False
-        for j in np.where(differ)[0][: 10 - len(result.disagreements)]:
-            i = int(idx[j])
-            result.disagreements.append(
-                {"member": describe(i), "function": name, "poles_minus_zeros_rhp_exact": int(count_zpk[i]),
-                 "poles_minus_zeros_rhp_frequency": int(count_freq[j])}
-            )
+def _sweep_span(tfs: dict) -> tuple[float, float]:
+    """Frequencies (rad/s) three decades beyond the smallest and largest nonzero root of all ``tfs``."""
+    mags = np.concatenate([np.abs(np.concatenate([tf.zeros, tf.poles], axis=1)).ravel() for tf in tfs.values()])
+    mags = mags[np.isfinite(mags) & (mags > 0)]
+    if len(mags) == 0:
+        return 1e-3, 1e3
+    lo, hi = mags.min() * 1e-3, mags.max() * 1e3
+    if hi / lo > 1e16:  # degenerate families: keep the sweep bounded (16 decades)
+        mid = np.sqrt(lo * hi)
+        lo, hi = mid * 1e-8, mid * 1e8
+    return float(lo), float(hi)
 
 
-def _argument_count(spec, sub, design, name, node, omega, k_origin, ppd) -> tuple:
-    """``P_R - Z_R`` of each member of ``sub`` from the phase change along ``omega``.
+def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> None:
+    """Cross-check every function's right-half-plane count by the argument principle.
 
-    Returns the counts and whether the grid resolved the phase (steps below π/4; the finest
-    grid, the last of ``NYQUIST_DENSITIES``, is taken as resolved).
+    The first (coarsest) sweep evaluates all functions together on one grid, so their shared
+    blocks are evaluated once; members a sweep does not resolve are swept again, denser.
     """
-    f = frequency_response(spec, sub, design, {name: node}, omega)[name]
-    g = f / (1j * omega[None, :]) ** k_origin[:, None]
-    phase = np.unwrap(np.angle(g), axis=1)
-    resolved = np.abs(np.diff(phase, axis=1)).max(axis=1) < np.pi / 4
-    if ppd == NYQUIST_DENSITIES[-1]:
+    lo, hi = _sweep_span(tfs)
+    todo, k_origin, count_zpk = {}, {}, {}
+    for name, tf in tfs.items():
+        zeros, poles = tf.zeros, tf.poles
+        applicable = ~(_on_axis(zeros) & (zeros != 0)).any(axis=1) & ~_on_axis(poles).any(axis=1)
+        applicable &= tf.k != 0
+        result.nyquist_skipped += int((~applicable).sum())
+        k_origin[name] = (zeros == 0).sum(axis=1) - (poles == 0).sum(axis=1)
+        count_zpk[name] = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - (
+            np.nan_to_num(zeros.real, nan=-1.0) > 0).sum(axis=1)
+        todo[name] = np.flatnonzero(applicable)
+    count_freq = {name: np.zeros(len(family), dtype=int) for name in tfs}
+    for level, ppd in enumerate(NYQUIST_DENSITIES):
+        omega = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * ppd) + 1)
+        last = level == len(NYQUIST_DENSITIES) - 1
+        groups = [list(todo)] if level == 0 else [[name] for name in todo]  # later: per function
+        for names in groups:
+            rows = np.unique(np.concatenate([todo[name] for name in names]))
+            unresolved = {name: np.zeros(len(family), dtype=bool) for name in names}
+            step = max(1, CHUNK_ELEMENTS // (len(omega) * len(names)))
+            for start in range(0, len(rows), step):  # chunks of members: memory stays bounded
+                part = rows[start:start + step]
+                resp = frequency_response(spec, family.take(part), design, {nm: nodes[nm] for nm in names}, omega)
+                for name in names:
+                    mine = np.isin(part, todo[name], assume_unique=True)
+                    counts, resolved = _argument_count(resp[name][mine], omega, k_origin[name][part[mine]], ppd, last)
+                    count_freq[name][part[mine]] = counts
+                    unresolved[name][part[mine][~resolved]] = True
+            for name in names:
+                todo[name] = np.flatnonzero(unresolved[name])
+        todo = {name: rows for name, rows in todo.items() if len(rows)}
+        if not todo:
+            break
+    for name in tfs:
+        differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & _applicable_mask(tfs[name]))
+        if len(differ):
+            result.nyquist_agrees = False
+            for i in differ[: max(0, 10 - len(result.disagreements))]:
+                result.disagreements.append(
+                    {"member": describe(int(i)), "function": name,
+                     "poles_minus_zeros_rhp_exact": int(count_zpk[name][i]),
+                     "poles_minus_zeros_rhp_frequency": int(count_freq[name][i])}
+                )
+
+
+def _applicable_mask(tf) -> np.ndarray:
+    """Members where the argument principle applies: no roots on the jω axis but zeros at 0."""
+    zeros, poles = tf.zeros, tf.poles
+    return ~(_on_axis(zeros) & (zeros != 0)).any(axis=1) & ~_on_axis(poles).any(axis=1) & (tf.k != 0)
+
+
+def _argument_count(f: np.ndarray, omega: np.ndarray, k_origin: np.ndarray, ppd: float, last: bool) -> tuple:
+    """``P_R - Z_R`` of each row of the response ``f`` from its phase change along ``omega``.
+
+    The ``s^k`` factor at the origin is divided out analytically: it shifts the phase by the
+    constant ``k·π/2`` (no effect on the change) and the high-frequency slope by ``k``.
+    Returns the counts and whether the grid resolved the phase (steps below π/4; the finest
+    grid, ``last``, is taken as resolved).
+    """
+    phase = np.unwrap(np.angle(f), axis=1)
+    resolved = np.abs(np.diff(phase, axis=1)).max(axis=1, initial=0.0) < np.pi / 4
+    if last:
         resolved[:] = True
     delta = phase[:, -1] - phase[:, 0]
-    top = slice(-int(ppd) - 1, None)  # the last decade
-    slope = np.polyfit(np.log10(omega[top]), 20 * np.log10(np.abs(g[:, top])).T, 1)[0] / 20.0
+    top = slice(-int(ppd) - 1, None)  # the last decade: least-squares slope of log10|f| over log10 ω
+    x = np.log10(omega[top])
+    x = x - x.mean()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = np.log10(np.abs(f[:, top]))
+    slope = (y @ x) / (x @ x) - k_origin
     counts = np.round((2 * delta / np.pi - np.round(slope)) / 2).astype(int)
     return counts, resolved

@@ -504,8 +504,17 @@ def _refine(ev, item, tf, margin, hi, lo, omega, describe, tol) -> SpecResult:
                       bool(worst.margin_db >= -tol), worst.member_low, points)
 
 
+SEARCH_STEP = 1e-6
+"""Forward-difference step of the worst-case search (unit box coordinates and log10 ω)."""
+
+
 def _search(spec, ev, item, family, margin, hi, lo, omega) -> list:
-    """Local worst-case search over the continuous parameters, from the worst members."""
+    """Local worst-case search over the continuous parameters, from the worst members.
+
+    L-BFGS-B over the members' unit coordinates and ``log10 ω`` near each of the two worst
+    local minima; the objective and its forward-difference gradient are evaluated in one
+    batched call per iterate (every perturbed point is a member of the batch).
+    """
     found = []
     u_all = mem.unit_coordinates(spec, family)
     k = u_all.shape[1]
@@ -514,29 +523,37 @@ def _search(spec, ev, item, family, margin, hi, lo, omega) -> list:
         b = np.log10(omega[min(i + 2, len(omega) - 1)])
         starts = [int(hi[i])] + ([int(lo[i])] if lo is not None else [])
         scen = [family.scenario[j] for j in starts]
+        bounds = [(0.0, 1.0)] * (k * len(starts)) + [(a, b)]
+        upper = np.array([hi_ for _, hi_ in bounds])
 
         def members_of(x):
-            fams = [mem.from_unit(spec, scen[j], x[j * k:(j + 1) * k][None, :], "search") for j in range(len(starts))]
-            return fams
+            return [mem.from_unit(spec, scen[j], x[j * k:(j + 1) * k][None, :], "search") for j in range(len(starts))]
 
-        def objective(x):
-            w = np.array([10.0 ** x[-1]])
-            fams = members_of(x)
-            vals = [ev.response_db(f, w, {item.expr_name: item.expr})[item.expr_name][0, 0] for f in fams]
-            bound = ev.bound_db(item, w)[0]
+        def values(points: np.ndarray) -> np.ndarray:
+            """The margin at each row of ``points`` (``-1e6`` where not finite)."""
+            fams = [mem.from_unit(spec, scen[j], points[:, j * k:(j + 1) * k], "search") for j in range(len(starts))]
+            w = 10.0 ** points[:, -1]
+            bound = ev.bound_db(item, w)
+            diag = np.arange(len(points))
+            vals = [ev.response_db(f, w, {item.expr_name: item.expr})[item.expr_name][diag, diag] for f in fams]
             if item.kind == "upper":
                 val = bound - vals[0]
             elif item.kind == "lower":
                 val = vals[0] - bound
             else:
                 val = bound - (vals[0] - vals[1])
-            return float(val) if np.isfinite(val) else -1e6
+            return np.where(np.isfinite(val), val, -1e6)
+
+        def fun_and_grad(x):
+            steps = np.where(x + SEARCH_STEP <= upper, SEARCH_STEP, -SEARCH_STEP)  # stay inside the box
+            points = np.vstack([x, x + np.diag(steps)])
+            v = values(points)
+            return float(v[0]), (v[1:] - v[0]) / steps
 
         x0 = np.concatenate([u_all[j] for j in starts] + [[np.log10(omega[i])]])
-        bounds = [(0.0, 1.0)] * (k * len(starts)) + [(a, b)]
-        res = minimize(objective, x0, method="L-BFGS-B", bounds=bounds,
-                       options={"maxiter": 60, "eps": 1e-6})
-        if res.fun < objective(x0) - 1e-9:
+        f0 = fun_and_grad(x0)[0]
+        res = minimize(fun_and_grad, x0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": 60})
+        if res.fun < f0 - 1e-9:
             found.extend(members_of(res.x))
     return found
 

@@ -284,12 +284,30 @@ class Ops:
         return result
 
 
+_SHARED_MEMO: dict = {}
+_SHARED_MEMO_SIZE = 64
+
+
 def shared_subtrees(roots, blocks: Mapping[str, Node]) -> set[int]:
     """Identities of the sub-trees reached more than once from ``roots`` (blocks followed by name).
 
     Caching only these in :func:`evaluate` saves the repeated work without holding every
-    intermediate array alive (which costs more in memory traffic than it saves).
+    intermediate array alive (which costs more in memory traffic than it saves). Memoized on
+    the identities of the roots and blocks (the memo holds them, so the identities stay valid).
     """
+    roots = list(roots)
+    key = (tuple(id(r) for r in roots), id(blocks), tuple((k, id(v)) for k, v in blocks.items()))
+    hit = _SHARED_MEMO.get(key)
+    if hit is not None:
+        return hit[0]
+    out = _shared_subtrees(roots, blocks)
+    if len(_SHARED_MEMO) >= _SHARED_MEMO_SIZE:
+        _SHARED_MEMO.pop(next(iter(_SHARED_MEMO)))
+    _SHARED_MEMO[key] = (out, roots, blocks)  # holding them keeps the identities valid
+    return out
+
+
+def _shared_subtrees(roots: list, blocks: Mapping[str, Node]) -> set[int]:
     seen: set[int] = set()
     shared: set[int] = set()
     done_blocks: set[str] = set()

@@ -59,13 +59,21 @@ class MarginResult:
     members: int
 
 
-def _eval_rows(tf: Zpk, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``L_rows[i](s[i])`` for member rows and one point each."""
-    z, p = tf.zeros[rows], tf.poles[rows]
-    num = np.prod(np.where(np.isnan(z), 1.0, s[:, None] - np.nan_to_num(z)), axis=1)
-    den = np.prod(np.where(np.isnan(p), 1.0, s[:, None] - np.nan_to_num(p)), axis=1)
-    with np.errstate(all="ignore"):
-        return tf.k[rows] * num / den
+class _Rows:
+    """Selected members of a loop (one row per crossing bracket), ready for repeated evaluation."""
+
+    def __init__(self, tf: Zpk, rows: np.ndarray):
+        self.k = tf.k[rows]
+        self.z, self.p = tf.zeros[rows], tf.poles[rows]
+        self.z_absent, self.p_absent = np.isnan(self.z), np.isnan(self.p)
+        self.z, self.p = np.nan_to_num(self.z), np.nan_to_num(self.p)
+
+    def __call__(self, s: np.ndarray) -> np.ndarray:
+        """``L_row(s_row)`` for one point per row."""
+        num = np.prod(np.where(self.z_absent, 1.0, s[:, None] - self.z), axis=1)
+        den = np.prod(np.where(self.p_absent, 1.0, s[:, None] - self.p), axis=1)
+        with np.errstate(all="ignore"):
+            return self.k * num / den
 
 
 def member_margins(tf: Zpk) -> tuple:
@@ -88,50 +96,64 @@ def member_margins(tf: Zpk) -> tuple:
     hi = 1e3 * (np.nanmax(mags) if np.isfinite(mags).any() else 1.0)
     lo, hi = max(lo, 1e-8), min(hi, 1e10)
     logw = np.linspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * GRID_PPD) + 1)
-    gm = np.full(n, np.inf)
-    w_gm = np.full(n, np.nan)
-    pm = np.full(n, np.inf)
-    w_pm = np.full(n, np.nan)
+    gain, phase = [], []  # brackets: (member rows, grid indices)
     chunk = max(1, 200_000 // len(logw))
     for start in range(0, n, chunk):
         rows = np.arange(start, min(n, start + chunk))
-        sub = Zpk(tf.k[rows], tf.zeros[rows], tf.poles[rows])
-        with np.errstate(all="ignore"):
-            L = sub(1j * 10.0 ** logw)
+        L = Zpk(tf.k[rows], tf.zeros[rows], tf.poles[rows])(1j * 10.0 ** logw)
         finite = np.isfinite(L)
+        with np.errstate(all="ignore"):
+            g = np.log(np.abs(L))
         # gain crossovers: sign change of log|L|
-        g = np.log(np.abs(L))
         gi, gj = np.nonzero((np.sign(g[:, :-1]) != np.sign(g[:, 1:])) & finite[:, :-1] & finite[:, 1:])
-        if len(gi):
-            w = _bisect(tf, rows[gi], logw[gj], logw[gj + 1], lambda v: np.log(np.abs(v)))
-            val = _eval_rows(tf, rows[gi], 1j * 10.0 ** w)
-            ok = np.abs(np.log(np.abs(val))) < 1e-6
-            margin = np.degrees(np.angle(-val))
-            for r, m, ww in zip(rows[gi][ok], margin[ok], w[ok]):
-                if abs(m) < abs(pm[r]):
-                    pm[r], w_pm[r] = m, 10.0 ** ww
+        gain.append((rows[gi], gj))
         # phase crossovers: sign change of Im L with Re L < 0 at both ends
         im = np.sign(L.imag)
         neg = (L.real < 0) & finite
         pi_, pj = np.nonzero((im[:, :-1] != im[:, 1:]) & neg[:, :-1] & neg[:, 1:])
-        if len(pi_):
-            w = _bisect(tf, rows[pi_], logw[pj], logw[pj + 1], lambda v: v.imag)
-            val = _eval_rows(tf, rows[pi_], 1j * 10.0 ** w)
-            ok = np.isfinite(val) & (np.abs(val.imag) <= 1e-6 * np.abs(val)) & (val.real < 0)
-            margin = -20.0 * np.log10(np.abs(val))
-            for r, m, ww in zip(rows[pi_][ok], margin[ok], w[ok]):
-                if abs(m) < abs(gm[r]):
-                    gm[r], w_gm[r] = m, 10.0 ** ww
+        phase.append((rows[pi_], pj))
+    gm, w_gm = np.full(n, np.inf), np.full(n, np.nan)
+    pm, w_pm = np.full(n, np.inf), np.full(n, np.nan)
+    rows, j = (np.concatenate(v) for v in zip(*gain))
+    if len(rows):
+        ev = _Rows(tf, rows)
+        w = _bisect(ev, logw[j], logw[j + 1], lambda v: np.log(np.abs(v)))
+        val = ev(1j * 10.0 ** w)
+        with np.errstate(all="ignore"):
+            ok = np.abs(np.log(np.abs(val))) < 1e-6
+        _keep_nearest_zero(pm, w_pm, rows[ok], np.degrees(np.angle(-val[ok])), 10.0 ** w[ok])
+    rows, j = (np.concatenate(v) for v in zip(*phase))
+    if len(rows):
+        ev = _Rows(tf, rows)
+        w = _bisect(ev, logw[j], logw[j + 1], lambda v: v.imag)
+        val = ev(1j * 10.0 ** w)
+        ok = np.isfinite(val) & (np.abs(val.imag) <= 1e-6 * np.abs(val)) & (val.real < 0)
+        with np.errstate(divide="ignore"):
+            _keep_nearest_zero(gm, w_gm, rows[ok], -20.0 * np.log10(np.abs(val[ok])), 10.0 ** w[ok])
     return gm, w_gm, pm, w_pm
 
 
-def _bisect(tf: Zpk, rows: np.ndarray, a: np.ndarray, b: np.ndarray, f) -> np.ndarray:
+def _keep_nearest_zero(best: np.ndarray, where: np.ndarray, rows: np.ndarray, margin: np.ndarray,
+                       omega: np.ndarray) -> None:
+    """Per member, the margin nearest 0 among its crossings (first found on ties), in place."""
+    if len(rows) == 0:
+        return
+    order = np.lexsort((np.abs(margin), rows))  # stable: ties keep the lower frequency first
+    rows, margin, omega = rows[order], margin[order], omega[order]
+    first = np.r_[True, rows[1:] != rows[:-1]]
+    rows, margin, omega = rows[first], margin[first], omega[first]
+    better = np.abs(margin) < np.abs(best[rows])
+    best[rows[better]] = margin[better]
+    where[rows[better]] = omega[better]
+
+
+def _bisect(ev: _Rows, a: np.ndarray, b: np.ndarray, f) -> np.ndarray:
     """Bisection on log10 ω of ``f(L)`` for each (row, bracket)."""
     a, b = a.copy(), b.copy()
-    fa = f(_eval_rows(tf, rows, 1j * 10.0 ** a))
+    fa = f(ev(1j * 10.0 ** a))
     for _ in range(BISECTIONS):
         m = 0.5 * (a + b)
-        fm = f(_eval_rows(tf, rows, 1j * 10.0 ** m))
+        fm = f(ev(1j * 10.0 ** m))
         left = np.sign(fm) == np.sign(fa)
         a = np.where(left, m, a)
         fa = np.where(left, fm, fa)

@@ -22,6 +22,10 @@ from .expr import Ops
 
 MATCH_RTOL = 1e-9
 
+BLOCK_ELEMENTS = 50_000
+"""Members × frequencies per block of :func:`magnitude_db`: the temporaries (400 kB) stay in
+the CPU cache, about 3× faster than whole-array passes on the paper's 4033 × 801 grid."""
+
 
 class Zpk:
     """Rational functions ``k · Π(s - z) / Π(s - p)`` for ``n`` members.
@@ -75,17 +79,29 @@ class Zpk:
         return float(self.k[i]), z[~np.isnan(z)], p[~np.isnan(p)]
 
     def __call__(self, s) -> np.ndarray:
-        """Evaluate at points ``s``; returns shape ``(n, len(s))``."""
-        s = np.atleast_1d(np.asarray(s, dtype=complex))[None, :]
-        num = np.ones((len(self), s.shape[1]), dtype=complex)
-        for j in range(self.zeros.shape[1]):
-            z = self.zeros[:, j:j + 1]
-            num *= np.where(np.isnan(z), 1.0, s - np.nan_to_num(z))
-        den = np.ones_like(num)
-        for j in range(self.poles.shape[1]):
-            p = self.poles[:, j:j + 1]
-            den *= np.where(np.isnan(p), 1.0, s - np.nan_to_num(p))
-        return self.k[:, None] * num / den
+        """Evaluate at points ``s``; returns shape ``(n, len(s))``.
+
+        Members are grouped by which roots they have and evaluated in cache-sized blocks
+        (:data:`BLOCK_ELEMENTS`), zero and pole factors alternating so high orders do not
+        overflow.
+        """
+        s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
+        out = np.empty((len(self), len(s)), dtype=complex)
+        step = max(1, BLOCK_ELEMENTS // max(len(s), 1))
+        for rows, zeros, poles in self.groups():
+            for a in range(0, len(rows), step):
+                r = rows[a:a + step]
+                acc = np.empty((len(r), len(s)), dtype=complex)
+                acc[:] = self.k[r, None]
+                tmp = np.empty_like(acc)
+                with np.errstate(all="ignore"):
+                    for j in range(max(zeros.shape[1], poles.shape[1])):
+                        if j < zeros.shape[1]:
+                            acc *= np.subtract(s[None, :], zeros[a:a + step, j:j + 1], out=tmp)
+                        if j < poles.shape[1]:
+                            acc /= np.subtract(s[None, :], poles[a:a + step, j:j + 1], out=tmp)
+                out[r] = acc
+        return out
 
 
 def _compact(roots: np.ndarray) -> np.ndarray:
@@ -266,11 +282,6 @@ def concat(parts: list) -> Zpk:
                                for a in arrays], axis=0)
 
     return Zpk(np.concatenate([p.k for p in parts]), pad([p.zeros for p in parts]), pad([p.poles for p in parts]))
-
-
-BLOCK_ELEMENTS = 50_000
-"""Members × frequencies per block of :func:`magnitude_db`: the temporaries (400 kB) stay in
-the CPU cache, about 3× faster than whole-array passes on the paper's 4033 × 801 grid."""
 
 
 def magnitude_db(tf: Zpk, omega: np.ndarray) -> np.ndarray:

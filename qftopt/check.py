@@ -31,7 +31,7 @@ from scipy.optimize import minimize, minimize_scalar
 from . import members as mem
 from .members import Family
 from .response import bound_response, db, frequency_response, transfer_functions
-from .zpk import Zpk, concat as zpk_concat, magnitude_db
+from .zpk import Zpk, concat as zpk_concat, magnitude_db, magnitude_extremes
 from .errors import SpecError
 from .spec import CheckSettings, Spec, SpecItem, load_spec
 from .stability import StabilityResult, check_stability
@@ -217,6 +217,17 @@ class _Extremes:
         self.imax = self.imax + offset
         self.imin = self.imin + offset
 
+    @classmethod
+    def of_zpk(cls, tf: Zpk, omega: np.ndarray, offset: int = 0) -> "_Extremes | None":
+        """The extremes of exact forms, reduced block by block; ``None`` if not finite somewhere."""
+        fmax, imax, fmin, imin, finite = magnitude_extremes(tf, omega)
+        if not finite:
+            return None
+        ext = cls.__new__(cls)
+        ext.fmax, ext.fmin = fmax, fmin
+        ext.imax, ext.imin = imax + offset, imin + offset
+        return ext
+
     def merge(self, other: "_Extremes") -> "_Extremes":
         """Combine with the extremes of other members (their indices already offset)."""
         up = other.fmax > self.fmax
@@ -263,7 +274,9 @@ class _Evaluator:
         """:meth:`margin` of one spec at ``omega`` from the members' exact forms ``tf``."""
         ext = None
         for start, stop in _chunks(len(tf), len(omega)):
-            part = _Extremes(magnitude_db(_zpk_rows(tf, start, stop), omega), start)
+            part = _Extremes.of_zpk(_zpk_rows(tf, start, stop), omega, start)
+            if part is None:
+                part = _Extremes(magnitude_db(_zpk_rows(tf, start, stop), omega), start)
             ext = part if ext is None else ext.merge(part)
         return self.margin(item, self.bound_db(item, omega), ext)
 
@@ -435,10 +448,14 @@ class _Dense:
                 sub = family.take(np.arange(start, stop))
                 if use_direct:
                     f_db = self.ev.response_db(sub, omega, {name: exprs[name]})[name]
+                    _require_finite(self.spec, name, f_db, omega, sub)
+                    ext = _Extremes(f_db, offset + start)
                 else:
-                    f_db = magnitude_db(_zpk_rows(tf, start, stop), omega)
-                _require_finite(self.spec, name, f_db, omega, sub)
-                ext = _Extremes(f_db, offset + start)
+                    ext = _Extremes.of_zpk(_zpk_rows(tf, start, stop), omega, offset + start)
+                    if ext is None:  # not finite somewhere: find where, for the message
+                        f_db = magnitude_db(_zpk_rows(tf, start, stop), omega)
+                        _require_finite(self.spec, name, f_db, omega, sub)
+                        ext = _Extremes(f_db, offset + start)
                 self.ext[name] = ext if name not in self.ext else self.ext[name].merge(ext)
         for i, (item, omega) in enumerate(zip(self.spec.specs, self.grids)):
             for key in ("bound", "upper", "lower"):

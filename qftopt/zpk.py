@@ -293,8 +293,47 @@ def magnitude_db(tf: Zpk, omega: np.ndarray) -> np.ndarray:
     in cache-sized blocks.
     """
     omega = np.asarray(omega, dtype=float).ravel()
-    w2 = omega * omega
     out = np.empty((len(tf), len(omega)))
+    for rows, block in _magnitude_blocks(tf, omega):
+        out[rows] = block
+    return out
+
+
+def magnitude_extremes(tf: Zpk, omega: np.ndarray) -> tuple:
+    """Per frequency, the largest and smallest ``20·log10|f(jω)|`` over members, and which.
+
+    The same values as :func:`magnitude_db` reduced block by block, without the full
+    ``(n, len(omega))`` array. Ties go to the lowest member index (as ``numpy.argmax``).
+
+    Returns
+    -------
+    fmax, imax, fmin, imin : arrays of shape ``(len(omega),)``
+    finite : bool
+        No value is ``nan`` or ``+inf`` (``-inf``, a zero of ``f``, is allowed); when ``False``
+        the extremes are meaningless and the caller evaluates the full array to report where.
+    """
+    omega = np.asarray(omega, dtype=float).ravel()
+    m = len(omega)
+    fmax, fmin = np.full(m, -np.inf), np.full(m, np.inf)
+    imax, imin = np.full(m, len(tf), dtype=np.int64), np.full(m, len(tf), dtype=np.int64)
+    cols = np.arange(m)
+    for rows, block in _magnitude_blocks(tf, omega):
+        if np.isnan(block).any() or np.isposinf(block).any():
+            return fmax, imax, fmin, imin, False
+        j = block.argmax(axis=0)
+        v, r = block[j, cols], rows[j]
+        up = (v > fmax) | ((v == fmax) & (r < imax))
+        fmax, imax = np.where(up, v, fmax), np.where(up, r, imax)
+        j = block.argmin(axis=0)
+        v, r = block[j, cols], rows[j]
+        down = (v < fmin) | ((v == fmin) & (r < imin))
+        fmin, imin = np.where(down, v, fmin), np.where(down, r, imin)
+    return fmax, imax, fmin, imin, True
+
+
+def _magnitude_blocks(tf: Zpk, omega: np.ndarray):
+    """Yield ``(member rows, 20·log10|f| of those rows)`` in cache-sized blocks."""
+    w2 = omega * omega
     with np.errstate(divide="ignore"):
         gain_db = 20.0 * np.log10(np.abs(tf.k))
     step = max(1, BLOCK_ELEMENTS // max(len(omega), 1))
@@ -310,10 +349,9 @@ def magnitude_db(tf: Zpk, omega: np.ndarray) -> np.ndarray:
                     if j < poles.shape[1]:
                         acc /= _squared_distance(poles[a:a + step, j:j + 1], omega, w2, tmp)
                 np.log10(acc, out=acc)
-            acc *= 10.0
-            acc += gain_db[r, None]
-            out[r] = acc
-    return out
+                acc *= 10.0
+                acc += gain_db[r, None]
+            yield r, acc
 
 
 def _squared_distance(root: np.ndarray, omega: np.ndarray, w2: np.ndarray, out: np.ndarray) -> np.ndarray:

@@ -37,6 +37,9 @@ def _spy(monkeypatch) -> list:
 
         def spy(*args, **kwargs):
             out = original(*args, **kwargs)
+            if name == "magnitude_extremes":  # reduces (members, frequencies) to per-frequency values
+                shapes.append((module.__name__, (len(args[0]), len(args[1]))))
+                return out
             for value in (out.values() if isinstance(out, dict) else [out]):
                 shapes.append((module.__name__, value.shape))
             return out
@@ -44,6 +47,7 @@ def _spy(monkeypatch) -> list:
         monkeypatch.setattr(module, name, spy)
 
     wrap(check_mod, "magnitude_db")
+    wrap(check_mod, "magnitude_extremes")
     wrap(check_mod, "frequency_response")
     wrap(stability_mod, "frequency_response")
     return shapes
@@ -119,3 +123,27 @@ def test_ten_thousand_frequency_check_runs_in_chunks(monkeypatch, paper_spec):
     assert m["robust_stability"] == pytest.approx(0.34, abs=0.01)
     assert m["tracking_spread"] == pytest.approx(0.06, abs=0.01)
     assert r.verified and r.stable
+
+
+def test_blockwise_extremes_equal_the_full_array(monkeypatch, paper_spec):
+    # magnitude_extremes reduces block by block (members grouped by root pattern, blocks of
+    # BLOCK_ELEMENTS): the values and members must be those of argmax/argmin over the full array,
+    # ties (repeated members) going to the lowest index.
+    from qftopt import members as mem
+    from qftopt.response import transfer_functions
+    from qftopt.zpk import magnitude_db, magnitude_extremes
+
+    zpk_mod = importlib.import_module("qftopt.zpk")
+    monkeypatch.setattr(zpk_mod, "BLOCK_ELEMENTS", 700)  # 3 members per block on 201 points
+    base = mem.concat([mem.design_members(paper_spec), mem.random_members(paper_spec, 20, 1)])
+    family = mem.concat([base, base.take(np.arange(5))])  # exact ties with members 0..4
+    design = paper_spec.validate_design(paper_spec.reference_designs["hand"])
+    tf = transfer_functions(paper_spec, family, design, {"TD": paper_spec.blocks["TD"]})["TD"]
+    omega = np.logspace(-1, 3, 201)
+    whole = check_mod._Extremes(magnitude_db(tf, omega))
+    fmax, imax, fmin, imin, finite = magnitude_extremes(tf, omega)
+    assert finite
+    np.testing.assert_array_equal(fmax, whole.fmax)
+    np.testing.assert_array_equal(imax, whole.imax)
+    np.testing.assert_array_equal(fmin, whole.fmin)
+    np.testing.assert_array_equal(imin, whole.imin)

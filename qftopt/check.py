@@ -35,6 +35,7 @@ from .zpk import Zpk, concat as zpk_concat, magnitude_db, magnitude_extremes
 from .errors import SpecError
 from .spec import CheckSettings, Spec, SpecItem, load_spec
 from .stability import StabilityResult, check_stability
+from .threads import single_blas_thread
 from .margins import MarginResult, loop_margins
 
 CRITICAL_POINTS = 4
@@ -300,6 +301,11 @@ def check(spec: Any, design: Mapping[str, Any], settings: CheckSettings | None =
     -------
     CheckReport
     """
+    with single_blas_thread():
+        return _check(spec, design, settings, extra_members)
+
+
+def _check(spec, design, settings, extra_members) -> CheckReport:
     t0 = time.perf_counter()
     spec = load_spec(spec)
     settings = settings or spec.check

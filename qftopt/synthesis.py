@@ -30,6 +30,7 @@ from .check import CheckReport, check, check_many
 from .errors import SpecError
 from .nlp import SampleSet, Scaling, SpecModel
 from .spec import CheckSettings, Spec, load_spec
+from .threads import single_blas_thread
 
 WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-8,
               "warm_start_bound_frac": 1e-8, "warm_start_slack_bound_push": 1e-8,
@@ -520,7 +521,8 @@ def solve(spec_or_path: Any, **options) -> Result:
             raise SpecError(f"unknown solve option {key!r}; known: {', '.join(sorted(known))}", f"solve.{key}",
                             file=spec.file)
     opts = SolveOptions(**merged)
-    return _Run(spec, opts).run()
+    with single_blas_thread():
+        return _Run(spec, opts).run()
 
 
 class _Run:

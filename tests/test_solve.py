@@ -122,3 +122,19 @@ def test_all_fixed_is_a_spec_error():
 def test_unknown_solve_option_is_a_spec_error():
     with pytest.raises(qftopt.SpecError, match="unknown solve option"):
         qftopt.solve(SMALL, stars=3)
+
+
+def test_blas_runs_single_threaded_inside_solve_and_is_restored(paper_spec):
+    # qftopt parallelizes by processes; OpenBLAS threads would only compete with the worker
+    # (measured: median solve 2.77 s with one thread vs 3.61 s with two, qftopt/threads.py).
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+
+    def blas_threads():
+        return [lib["num_threads"] for lib in threadpoolctl.threadpool_info() if lib["user_api"] == "blas"]
+
+    before = blas_threads()
+    inside = []
+    qftopt.solve(paper_spec, starts=0, max_rounds=1, parallel=False,
+                 progress=lambda entry: inside.append(blas_threads()))
+    assert inside and all(n == 1 for seen in inside for n in seen)
+    assert blas_threads() == before

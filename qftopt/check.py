@@ -21,6 +21,7 @@ With a ``loop`` description the report also carries the worst gain and phase mar
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
@@ -317,6 +318,12 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
     if extra_members is not None and len(extra_members):
         parts.append(extra_members)
     family = mem.concat(parts)
+    sampled = len(family)
+    margin_job = None
+    if "L" in spec.loop and getattr(settings, "loop_margins", True):
+        # The loop margins do not depend on the rest of the check: a second thread computes
+        # them for the sampled members meanwhile (numpy releases the GIL in its array loops).
+        margin_job = _background().submit(_margins_of, spec, design, family)
     ev = _Evaluator(spec, design)
     grids = [item.omega.grid(settings.points_per_decade) for item in spec.specs]
     grids = [np.union1d(g, item.omega.values) if item.omega.values is not None else g
@@ -343,9 +350,11 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
     for item, r in zip(spec.specs, results):
         _design_frequency_margin(ev, item, tfs[item.expr_name], r, describe, settings.tolerance_db)
     margins = None
-    if "L" in spec.loop and getattr(settings, "loop_margins", True):
-        tf_loop = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
-        margins = loop_margins(tf_loop, spec.loop_text["L"], describe)
+    if margin_job is not None:
+        # the search's members are judged apart and merged, so the result cannot depend on timing
+        margins = margin_job.result()
+        if len(family) > sampled:
+            margins = _merge_margins(margins, _margins_of(spec, design, family.take(np.arange(sampled, len(family)))))
     return CheckReport(
         design=design,
         verified=bool(verified),
@@ -359,6 +368,44 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         design_frequency_verdict=bool(all(r.design_frequency_met for r in results)),
         design_frequency_mode=any(item.design_frequencies is not None for item in spec.specs),
         margins=margins,
+    )
+
+
+_BACKGROUND = None
+
+
+def _background():
+    """The background thread for the loop margins, which do not depend on the rest of a check;
+    numpy releases the GIL in its array loops, so they overlap with the dense-grid work on a
+    second core. (Stability in a second such thread was measured slower inside ``solve``,
+    where the reference worker already uses the other core: median 3.11 s vs 2.86 s.)"""
+    global _BACKGROUND
+    # A forked child inherits the executor but not its threads: it makes its own.
+    if _BACKGROUND is None or _BACKGROUND[0] != os.getpid():
+        from concurrent.futures import ThreadPoolExecutor
+
+        _BACKGROUND = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="qftopt-margins"))
+    return _BACKGROUND[1]
+
+
+def _margins_of(spec: Spec, design: dict, family: Family) -> MarginResult:
+    """Worst loop margins of ``L`` over ``family``."""
+    with single_blas_thread():
+        tf_loop = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
+        return loop_margins(tf_loop, spec.loop_text["L"], _describer(spec, family))
+
+
+def _merge_margins(a: MarginResult, b: MarginResult) -> MarginResult:
+    """The worst loop margins over two disjoint sets of members (``a`` on ties)."""
+    g = a if abs(a.gain_margin_db) <= abs(b.gain_margin_db) else b
+    p = a if abs(a.phase_margin_deg) <= abs(b.phase_margin_deg) else b
+    return MarginResult(
+        loop=a.loop,
+        gain_margin_db=g.gain_margin_db, gain_margin_omega=g.gain_margin_omega,
+        gain_margin_member=g.gain_margin_member,
+        phase_margin_deg=p.phase_margin_deg, phase_margin_omega=p.phase_margin_omega,
+        phase_margin_member=p.phase_margin_member,
+        members=a.members + b.members,
     )
 
 

@@ -302,7 +302,7 @@ def shared_subtrees(roots, blocks: Mapping[str, Node]) -> set[int]:
         return hit[0]
     out = _shared_subtrees(roots, blocks)
     if len(_SHARED_MEMO) >= _SHARED_MEMO_SIZE:
-        _SHARED_MEMO.pop(next(iter(_SHARED_MEMO)))
+        _SHARED_MEMO.pop(next(iter(_SHARED_MEMO), None), None)  # another thread may have popped it
     _SHARED_MEMO[key] = (out, roots, blocks)  # holding them keeps the identities valid
     return out
 

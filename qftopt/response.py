@@ -64,7 +64,8 @@ def frequency_response(
     nodes : mapping
         Key → expression tree.
     omega : array
-        Frequencies in rad/s.
+        Frequencies in rad/s: shape ``(m,)`` for all members, or ``(len(family), m)`` for
+        each member its own (then non-finite values are not repaired from the exact form).
     overrides : mapping, optional
         Block name → value used instead of the block, broadcastable to
         ``(len(family), len(omega))`` (the QFT bounds put a trial controller in place of ``Gc``).
@@ -75,14 +76,16 @@ def frequency_response(
         Key → complex array of shape ``(len(family), len(omega))``.
     """
     omega = np.asarray(omega, dtype=float)
-    n, m = len(family), len(omega)
+    per_member = omega.ndim == 2
+    n, m = len(family), omega.shape[-1]
     overrides = {k: np.asarray(v) for k, v in (overrides or {}).items()}
     out = {k: np.empty((n, m), dtype=complex) for k in nodes}
     chunk = max(8, MAX_CHUNK_ELEMENTS // max(m, 1))
-    s = 1j * omega[None, :]
+    s_all = 1j * (omega if per_member else omega[None, :])
     keep = ex.shared_subtrees(nodes.values(), spec.blocks)
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
+        s = s_all[start:stop] if per_member else s_all
         values = {k: v[start:stop, None] for k, v in family.values.items()}
         cache: dict = {k: (v[start:stop] if v.ndim == 2 and v.shape[0] == n > 1 else v) for k, v in overrides.items()}
         subtrees: dict = {}
@@ -95,7 +98,7 @@ def frequency_response(
         # would live until the next garbage collection, and memory would grow with the family.
         cache.clear()
         subtrees.clear()
-    if not overrides:  # the exact forms know nothing of the overrides
+    if not overrides and not per_member:  # the exact forms know nothing of the overrides
         for key, node in nodes.items():
             _repair_non_finite(spec, family, design, key, node, omega, out[key])
     return out

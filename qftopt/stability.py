@@ -17,9 +17,15 @@ from .members import Family
 from .response import frequency_response, transfer_functions
 from .spec import Spec
 
-NYQUIST_DENSITIES = (20, 200, 2000)
-"""Points per decade of the argument-principle sweep: members whose phase steps exceed π/4
-are swept again at the next density (the last one is taken as resolved)."""
+SWEEP_PPD = 10
+"""Points per decade of the argument-principle sweep."""
+
+SUBDIVISIONS = 10
+"""A sweep interval whose phase step is π/4 or more is split into this many, recursively."""
+
+REFINE_LEVELS = 3
+"""Subdivision levels (10 → 100 → 1000 → 10 000 points per decade locally); the steps of the
+last level are taken as resolved."""
 
 AXIS_RTOL = 1e-10
 """A root with ``|Re| ≤ AXIS_RTOL·max(|root|, 1)`` is on the imaginary axis (marginal)."""
@@ -120,44 +126,35 @@ def _sweep_span(tfs: dict) -> tuple[float, float]:
 def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> None:
     """Cross-check every function's right-half-plane count by the argument principle.
 
-    The first (coarsest) sweep evaluates all functions together on one grid, so their shared
-    blocks are evaluated once; members a sweep does not resolve are swept again, denser.
+    All functions are swept together on one grid (:data:`SWEEP_PPD`), so their shared blocks
+    are evaluated once; only the intervals where the phase steps by π/4 or more are
+    subdivided (:func:`_phase_change`), not the whole sweep.
     """
     lo, hi = _sweep_span(tfs)
+    omega = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * SWEEP_PPD) + 1)
     todo, k_origin, count_zpk = {}, {}, {}
     for name, tf in tfs.items():
         zeros, poles = tf.zeros, tf.poles
-        applicable = ~(_on_axis(zeros) & (zeros != 0)).any(axis=1) & ~_on_axis(poles).any(axis=1)
-        applicable &= tf.k != 0
+        applicable = _applicable_mask(tf)
         result.nyquist_skipped += int((~applicable).sum())
         k_origin[name] = (zeros == 0).sum(axis=1) - (poles == 0).sum(axis=1)
         count_zpk[name] = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - (
             np.nan_to_num(zeros.real, nan=-1.0) > 0).sum(axis=1)
-        todo[name] = np.flatnonzero(applicable)
+        todo[name] = applicable
     count_freq = {name: np.zeros(len(family), dtype=int) for name in tfs}
-    for level, ppd in enumerate(NYQUIST_DENSITIES):
-        omega = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * ppd) + 1)
-        last = level == len(NYQUIST_DENSITIES) - 1
-        groups = [list(todo)] if level == 0 else [[name] for name in todo]  # later: per function
-        for names in groups:
-            rows = np.unique(np.concatenate([todo[name] for name in names]))
-            unresolved = {name: np.zeros(len(family), dtype=bool) for name in names}
-            step = max(1, CHUNK_ELEMENTS // (len(omega) * len(names)))
-            for start in range(0, len(rows), step):  # chunks of members: memory stays bounded
-                part = rows[start:start + step]
-                resp = frequency_response(spec, family.take(part), design, {nm: nodes[nm] for nm in names}, omega)
-                for name in names:
-                    mine = np.isin(part, todo[name], assume_unique=True)
-                    counts, resolved = _argument_count(resp[name][mine], omega, k_origin[name][part[mine]], ppd, last)
-                    count_freq[name][part[mine]] = counts
-                    unresolved[name][part[mine][~resolved]] = True
-            for name in names:
-                todo[name] = np.flatnonzero(unresolved[name])
-        todo = {name: rows for name, rows in todo.items() if len(rows)}
-        if not todo:
-            break
+    rows = np.flatnonzero(np.any(np.stack(list(todo.values())), axis=0)) if todo else np.zeros(0, int)
+    step = max(1, CHUNK_ELEMENTS // (len(omega) * max(len(tfs), 1)))
+    for start in range(0, len(rows), step):  # chunks of members: memory stays bounded
+        part = rows[start:start + step]
+        sub = family.take(part)
+        resp = frequency_response(spec, sub, design, {name: nodes[name] for name in tfs}, omega)
+        for name in tfs:
+            mine = todo[name][part]
+            f = resp[name][mine]
+            delta = _phase_change(spec, sub.take(np.flatnonzero(mine)), design, name, nodes[name], omega, f)
+            count_freq[name][part[mine]] = _count(f, omega, delta, k_origin[name][part[mine]])
     for name in tfs:
-        differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & _applicable_mask(tfs[name]))
+        differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & todo[name])
         if len(differ):
             result.nyquist_agrees = False
             for i in differ[: max(0, 10 - len(result.disagreements))]:
@@ -168,30 +165,67 @@ def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> 
                 )
 
 
+def _wrapped_steps(phase: np.ndarray) -> np.ndarray:
+    """Phase increments along the last axis, wrapped to [−π, π)."""
+    return (np.diff(phase, axis=-1) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _phase_change(spec, sub, design, name, node, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Total phase change (rad) of each row of ``f`` along ``omega``, resolved locally.
+
+    Each step of the sweep is read as the wrapped increment; a step of π/4 or more may hide
+    a full turn, so its interval is split into :data:`SUBDIVISIONS` (log-spaced, evaluated at
+    each member's own frequencies) and its increment replaced by the sum of the parts,
+    recursively for :data:`REFINE_LEVELS` levels.
+    """
+    steps = _wrapped_steps(np.angle(f))
+    coarse = np.abs(steps) >= np.pi / 4
+    delta = np.where(coarse, 0.0, steps).sum(axis=1)
+    rows, cols = np.nonzero(coarse)
+    logw = np.log10(omega)
+    a, b = logw[cols], logw[cols + 1]
+    fa, fb = f[rows, cols], f[rows, cols + 1]
+    t = np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[1:-1]
+    for level in range(REFINE_LEVELS):
+        if len(rows) == 0:
+            break
+        inner = np.empty((len(rows), len(t)), dtype=complex)
+        chunk = max(1, CHUNK_ELEMENTS // len(t))
+        for start in range(0, len(rows), chunk):
+            sl = slice(start, start + chunk)
+            w = 10.0 ** (a[sl, None] + (b[sl] - a[sl])[:, None] * t[None, :])
+            inner[sl] = frequency_response(spec, sub.take(rows[sl]), design, {name: node}, w)[name]
+        seq = np.concatenate([fa[:, None], inner, fb[:, None]], axis=1)
+        parts = _wrapped_steps(np.angle(seq))
+        last = level == REFINE_LEVELS - 1
+        coarse = np.zeros_like(parts, dtype=bool) if last else np.abs(parts) >= np.pi / 4
+        np.add.at(delta, rows, np.where(coarse, 0.0, parts).sum(axis=1))
+        r, j = np.nonzero(coarse)
+        edges = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[None, :]
+        a, b = edges[r, j], edges[r, j + 1]
+        fa, fb = seq[r, j], seq[r, j + 1]
+        rows = rows[r]
+    return delta
+
+
 def _applicable_mask(tf) -> np.ndarray:
     """Members where the argument principle applies: no roots on the jω axis but zeros at 0."""
     zeros, poles = tf.zeros, tf.poles
     return ~(_on_axis(zeros) & (zeros != 0)).any(axis=1) & ~_on_axis(poles).any(axis=1) & (tf.k != 0)
 
 
-def _argument_count(f: np.ndarray, omega: np.ndarray, k_origin: np.ndarray, ppd: float, last: bool) -> tuple:
-    """``P_R - Z_R`` of each row of the response ``f`` from its phase change along ``omega``.
+def _count(f: np.ndarray, omega: np.ndarray, delta: np.ndarray, k_origin: np.ndarray) -> np.ndarray:
+    """``P_R - Z_R`` of each row from its phase change ``delta`` along ``omega``.
 
-    The ``s^k`` factor at the origin is divided out analytically: it shifts the phase by the
-    constant ``k·π/2`` (no effect on the change) and the high-frequency slope by ``k``.
-    Returns the counts and whether the grid resolved the phase (steps below π/4; the finest
-    grid, ``last``, is taken as resolved).
+    ``Δarg f = π·[(n_z − n_p) + 2·(P_R − Z_R)]``, with ``n_z − n_p`` read off the slope of
+    ``log10|f|`` over the last decade. The ``s^k`` factor at the origin is divided out
+    analytically: it shifts the phase by the constant ``k·π/2`` (no effect on the change)
+    and the slope by ``k``.
     """
-    phase = np.unwrap(np.angle(f), axis=1)
-    resolved = np.abs(np.diff(phase, axis=1)).max(axis=1, initial=0.0) < np.pi / 4
-    if last:
-        resolved[:] = True
-    delta = phase[:, -1] - phase[:, 0]
-    top = slice(-int(ppd) - 1, None)  # the last decade: least-squares slope of log10|f| over log10 ω
+    top = slice(-SWEEP_PPD - 1, None)  # the last decade: least-squares slope of log10|f| over log10 ω
     x = np.log10(omega[top])
     x = x - x.mean()
     with np.errstate(divide="ignore", invalid="ignore"):
         y = np.log10(np.abs(f[:, top]))
     slope = (y @ x) / (x @ x) - k_origin
-    counts = np.round((2 * delta / np.pi - np.round(slope)) / 2).astype(int)
-    return counts, resolved
+    return np.round((2 * delta / np.pi - np.round(slope)) / 2).astype(int)

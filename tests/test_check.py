@@ -1,6 +1,7 @@
 """The checker's verdicts on the paper's reference designs and on a family it must catch out."""
 
 import dataclasses
+import importlib
 
 import numpy as np
 import pytest
@@ -116,3 +117,29 @@ def test_checker_never_imports_casadi():
                          cwd=__import__("os").path.dirname(__file__))
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "False"
+
+
+RESONANT = {
+    # Lightly damped pairs, zeta = +-0.001: the phase turns by pi within ~1e-3 decade of wn,
+    # far finer than the 10 points/decade sweep. The exact poles say 0 (damped) or 2 (negative
+    # damping) right-half-plane poles; the frequency-response count must find the same.
+    "parameters": {"wn": {"min": 5, "max": 50}},
+    "scenarios": {"damped": {"z": 0.001}, "negative": {"z": -0.001}},
+    "tunables": {"Kc": {"min": 0.1, "max": 2}},
+    "blocks": {"T": "Kc/((s**2 + 2*z*wn*s + wn**2)*(s + 1))"},
+    "specs": [{"name": "peak", "kind": "upper", "expr": "T", "bound": 1e6,
+               "omega": {"min": 0.01, "max": 100}}],
+    "objective": "Kc",
+    "check": {"random_members": 50, "worst_case_search": False},
+}
+
+
+def test_argument_count_resolves_lightly_damped_pairs_by_local_refinement(monkeypatch):
+    r = qftopt.check(RESONANT, {"Kc": 1.0})
+    assert r.stability.nyquist_skipped == 0
+    assert r.stability.unstable_count == r.members_checked // 2  # exactly the negative-damping half
+    assert r.stability.nyquist_agrees and not r.stability.disagreements
+    # Without subdividing the coarse steps the sweep miscounts: the refinement is what resolves it.
+    monkeypatch.setattr(importlib.import_module("qftopt.stability"), "REFINE_LEVELS", 0)
+    coarse = qftopt.check(RESONANT, {"Kc": 1.0})
+    assert not coarse.stability.nyquist_agrees

@@ -439,6 +439,11 @@ class _Solver:
             self.iterations += info["iterations"]
             self.last_size = dict(nlp.size, candidates=self.samples.candidates)
             t = info["t"] if least_violation else 0.0
+            if info["status"] == "Infeasible_Problem_Detected" and not least_violation:
+                # Ipopt found no feasible point of these rows from this start; more rows only
+                # constrain it further (measured: 10 re-solves, 3.4 s, from one start of the
+                # paper's multi-start on its final samples). The start has failed.
+                break
             if _worst_violation(self.samples, x) + t >= -VIOLATION_DB:
                 break  # no candidate sample is violated: the relaxation is exact here
             new = _select(self.samples, x, 1e-3, t)

@@ -110,3 +110,32 @@ def test_table_box_is_infeasible_with_about_2_db():
     assert r.status == "infeasible" and not r.verified
     assert 1.5 < r.least_violation_db < 3.0
     assert {b["spec"] for b in r.binding} & {"robust_stability", "disturbance"}
+
+
+def test_a_start_ipopt_declares_infeasible_is_not_re_solved(monkeypatch, paper_spec):
+    # Constraint generation only adds rows, so a relaxation Ipopt finds infeasible cannot become
+    # feasible by re-solving with more: the start ends after that one NLP (before, one start of
+    # the paper's multi-start on its final samples spent 10 re-solves, 3.4 s, bench/bench_solve.py).
+    import importlib
+
+    synthesis = importlib.import_module("qftopt.synthesis")
+    original = synthesis._NLP.solve
+    calls = []
+
+    def infeasible(self, x0, warm=None):
+        x, info = original(self, x0, warm)
+        calls.append(info["status"])
+        info["status"] = "Infeasible_Problem_Detected"
+        return hi.copy(), info  # a restoration iterate far outside the sampled constraints
+
+    solver = _Solver(paper_spec, SolveOptions())
+    _, hi = solver.scaling.bounds()
+    x0 = solver.scaling.to_x(paper_spec.reference_designs["pi_only"])  # violates samples at the start
+    assert synthesis._worst_violation(solver.samples, x0) < -0.1
+    new_rows = synthesis._select(solver.samples, hi, 1e-3)
+    start_rows = synthesis._select(solver.samples, x0, SolveOptions().near_db)
+    assert any(np.setdiff1d(n, s).size for n, s in zip(new_rows, start_rows))  # would grow the NLP
+    monkeypatch.setattr(synthesis._NLP, "solve", infeasible)
+    x, info = solver.local_solve(x0)
+    assert len(calls) == 1
+    assert not info["feasible"]

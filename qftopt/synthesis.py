@@ -526,8 +526,7 @@ def solve(spec_or_path: Any, **options) -> Result:
             raise SpecError(f"unknown solve option {key!r}; known: {', '.join(sorted(known))}", f"solve.{key}",
                             file=spec.file)
     opts = SolveOptions(**merged)
-    with single_blas_thread():
-        return _Run(spec, opts).run()
+    return _Run(spec, opts).run()
 
 
 class _Run:
@@ -568,6 +567,10 @@ class _Run:
             self.opts.progress(entry)
 
     def run(self) -> Result:
+        with single_blas_thread():  # the worker process inherits the limit at the fork
+            return self._run()
+
+    def _run(self) -> Result:
         status, message, least, x = "not_verified", "", None, None
         self._references = _ReferenceChecks(self.spec, self.reference_settings, self.opts.parallel)
         try:

@@ -82,7 +82,8 @@ def _cmd_solve(args) -> int:
         reports = {name: result.report, **{n: r for n, (r, _) in result.references.items()}}
         wanted = designs if (args.plots or args.report) else {name: result.design}
         try:
-            analyses = {n: analyze(spec, d, report=reports[n]) for n, d in wanted.items()}
+            views = bool(args.plots or args.report)  # else the JSON only: no Nichols-chart data
+            analyses = {n: analyze(spec, d, report=reports[n], bounds=views) for n, d in wanted.items()}
         except SpecError:
             if args.plots or args.report:
                 raise

@@ -26,8 +26,13 @@ from .timedomain import step_figures
 from .views import ViewSettings, resolve
 
 
-def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, report=None) -> dict:
+def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, report=None,
+            bounds: bool = True) -> dict:
     """Everything the views show about one design.
+
+    ``bounds=False`` leaves out the QFT bounds and the loop margins at the design frequencies
+    (the Nichols chart's data, about half the time on the paper), for the JSON of
+    ``qftopt solve``, which carries only the prefilter and the time-domain summary.
 
     Returns
     -------
@@ -41,8 +46,9 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
     st = resolve(spec, settings)
     design = spec.validate_design(design)
     out: dict = {"design": design, "check": report if report is not None else check(spec, design)}
-    out["bounds"] = compute_bounds(spec, design, st)
-    out["loop_margins"] = out["bounds"].loop_margins(spec, design, st)
+    if bounds:
+        out["bounds"] = compute_bounds(spec, design, st)
+        out["loop_margins"] = out["bounds"].loop_margins(spec, design, st)
     f = None
     if "tracking" in st.nodes and "reference" in st.nodes:
         data = pf.tracking_data(spec, design, st)

@@ -271,3 +271,27 @@ def test_paper_hand_design_loop_margins(paper_reports, paper_spec):
     assert control.stability_margins(sys)[1] == pytest.approx(r.margins.phase_margin_deg, abs=1e-6)
     # the PI-only design has a phase crossover: 6.4 dB gain margin near 41 rad/s
     assert paper_reports["pi_only"].margins.gain_margin_db == pytest.approx(6.41, abs=0.02)
+
+
+def test_margins_merged_from_two_parts_equal_one_pass_over_all(paper_reports, paper_spec):
+    # The checker computes the sampled members' margins in a background thread and the worst-case
+    # search's members apart, then merges: merging two parts must give one pass over all members
+    # (up to the bisection's resolution: each part brackets on its own grid).
+    import importlib
+
+    check_mod = importlib.import_module("qftopt.check")
+    design = paper_spec.validate_design(paper_spec.reference_designs["pi_only"])
+    family = members.concat([members.design_members(paper_spec), members.random_members(paper_spec, 300, 3)])
+    half = len(family) // 2
+    whole = check_mod._margins_of(paper_spec, design, family)
+    merged = check_mod._merge_margins(
+        check_mod._margins_of(paper_spec, design, family.take(np.arange(half))),
+        check_mod._margins_of(paper_spec, design, family.take(np.arange(half, len(family)))))
+    assert merged.members == whole.members == len(family)
+    assert merged.gain_margin_db == pytest.approx(whole.gain_margin_db, abs=1e-9)
+    assert merged.phase_margin_deg == pytest.approx(whole.phase_margin_deg, abs=1e-9)
+    assert merged.gain_margin_member == whole.gain_margin_member
+    assert merged.phase_margin_member == whole.phase_margin_member
+    assert np.isfinite(whole.gain_margin_db)  # pi_only has a phase crossover: both kinds compared
+    r = paper_reports["pi_only"]
+    assert r.margins.members == r.members_checked  # the search's members are included

@@ -284,7 +284,7 @@ class _Evaluator:
 
 
 def check(spec: Any, design: Mapping[str, Any], settings: CheckSettings | None = None,
-          extra_members: Family | None = None, executor=None) -> CheckReport:
+          extra_members: Family | None = None) -> CheckReport:
     """Judge a design against every spec, for every member, between grid points too.
 
     Parameters
@@ -297,24 +297,16 @@ def check(spec: Any, design: Mapping[str, Any], settings: CheckSettings | None =
         Overrides the spec's ``check`` section.
     extra_members : Family, optional
         Members to check besides the design and random members.
-    executor : concurrent.futures.Executor, optional
-        Another process for the second half of the members' per-member work (dense grid,
-        stability, loop margins). The report is the same without: the halves are always
-        judged apart and merged (:func:`_member_part`).
 
     Returns
     -------
     CheckReport
     """
     with single_blas_thread():
-        return _check(spec, design, settings, extra_members, executor)
+        return _check(spec, design, settings, extra_members)
 
 
-SPLIT_MEMBERS = 256
-"""Families of at least this many members are judged in two halves (:func:`_member_part`)."""
-
-
-def _check(spec, design, settings, extra_members, executor=None) -> CheckReport:
+def _check(spec, design, settings, extra_members) -> CheckReport:
     t0 = time.perf_counter()
     spec = load_spec(spec)
     settings = settings or spec.check
@@ -327,34 +319,17 @@ def _check(spec, design, settings, extra_members, executor=None) -> CheckReport:
         parts.append(extra_members)
     family = mem.concat(parts)
     sampled = len(family)
-    want_margins = "L" in spec.loop and getattr(settings, "loop_margins", True)
+    margin_job = None
+    if "L" in spec.loop and getattr(settings, "loop_margins", True):
+        # The loop margins do not depend on the rest of the check: a second thread computes
+        # them for the sampled members meanwhile (numpy releases the GIL in its array loops).
+        margin_job = _background().submit(_margins_of, spec, design, family)
     ev = _Evaluator(spec, design)
     grids = [item.omega.grid(settings.points_per_decade) for item in spec.specs]
     grids = [np.union1d(g, item.omega.values) if item.omega.values is not None else g
              for g, item in zip(grids, spec.specs)]
-    # The per-member work (dense grid, stability, margins) of the two halves of the sampled
-    # members is done apart, the second half in the executor's process if there is one.
-    half = sampled // 2 if sampled >= SPLIT_MEMBERS else sampled
-    first, second = family.take(np.arange(half)), family.take(np.arange(half, sampled))
-    pending = None
-    if executor is not None and len(second):
-        try:
-            pending = executor.submit(_member_part, spec, design, grids, second,
-                                      "thread" if want_margins else None)
-        except (OSError, RuntimeError):
-            pending = None
-    # The loop margins of the halves judged here run in the background thread meanwhile.
-    jobs = [_background().submit(_margins_of, spec, design, f) if want_margins and len(f) else None
-            for f in (first, second if pending is None else ())]
     dense = _Dense(spec, ev, grids)
-    part = _member_part(spec, design, grids, first, jobs[0], dense)
-    stability, margins = part["stability"], part["margins"]
-    if len(second):
-        other = pending.result() if pending is not None else \
-            _member_part(spec, design, grids, second, jobs[1])
-        dense.absorb(other, offset=half)
-        stability = _merge_stability(stability, other["stability"])
-        margins = _merge_margins(margins, other["margins"]) if want_margins else None
+    dense.add(family)
     if settings.worst_case_search and spec.uncertain:
         found = []
         for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
@@ -369,15 +344,17 @@ def _check(spec, design, settings, extra_members, executor=None) -> CheckReport:
     for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
         results.append(_refine(ev, item, tfs[item.expr_name], margin, hi, lo, omega, describe,
                                settings.tolerance_db))
-    if len(family) > sampled:  # the search's members, judged apart and merged
-        rest = family.take(np.arange(sampled, len(family)))
-        stability = _merge_stability(stability, _stability_of(
-            spec, design, rest, {name: _zpk_rows(tf, sampled, len(family)) for name, tf in tfs.items()}))
-        if want_margins:
-            margins = _merge_margins(margins, _margins_of(spec, design, rest))
+    closed_loops = {item.expr_name: item.expr for item in spec.specs}
+    stability = check_stability(spec, family, design, closed_loops, describe, tfs)
     verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
     for item, r in zip(spec.specs, results):
         _design_frequency_margin(ev, item, tfs[item.expr_name], r, describe, settings.tolerance_db)
+    margins = None
+    if margin_job is not None:
+        # the search's members are judged apart and merged, so the result cannot depend on timing
+        margins = margin_job.result()
+        if len(family) > sampled:
+            margins = _merge_margins(margins, _margins_of(spec, design, family.take(np.arange(sampled, len(family)))))
     return CheckReport(
         design=design,
         verified=bool(verified),
@@ -409,49 +386,6 @@ def _background():
 
         _BACKGROUND = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="qftopt-margins"))
     return _BACKGROUND[1]
-
-
-def _member_part(spec: Spec, design: dict, grids: list, family: Family, margins=None,
-                 dense: "_Dense | None" = None) -> dict:
-    """The per-member work of a check for one part of the members.
-
-    Dense-grid extremes and exact forms (into ``dense``, or a new one), closed-loop stability
-    and loop margins: ``margins`` is a future of them (computed beside this), ``"thread"`` to
-    compute them in this process's background thread meanwhile, or ``None`` for none.
-    Returns ``ext``, ``tfs``, ``stability``, ``margins``; picklable, so a part can be judged in
-    another process.
-    """
-    with single_blas_thread():
-        if margins == "thread":
-            margins = _background().submit(_margins_of, spec, design, family)
-        dense = dense if dense is not None else _Dense(spec, _Evaluator(spec, design), grids)
-        dense.add(family)
-        tfs = {name: parts[-1] for name, parts in dense.tfs.items()}
-        stability = _stability_of(spec, design, family, tfs)
-        if margins is not None:
-            margins = margins.result()
-        return {"ext": dense.ext, "tfs": tfs, "stability": stability, "margins": margins}
-
-
-def _stability_of(spec: Spec, design: dict, family: Family, tfs: dict) -> StabilityResult:
-    """Closed-loop stability (both counts) of ``family``, from its closed loops' exact forms ``tfs``."""
-    closed_loops = {item.expr_name: item.expr for item in spec.specs}
-    return check_stability(spec, family, design, closed_loops, _describer(spec, family), tfs)
-
-
-def _merge_stability(a: StabilityResult, b: StabilityResult) -> StabilityResult:
-    """The stability of two disjoint sets of members (``a``'s first in the lists)."""
-    return StabilityResult(
-        stable=a.stable and b.stable,
-        functions=a.functions,
-        members_checked=a.members_checked + b.members_checked,
-        unstable_members=(a.unstable_members + b.unstable_members)[:10],
-        unstable_count=a.unstable_count + b.unstable_count,
-        max_real_pole=max(a.max_real_pole, b.max_real_pole),
-        nyquist_agrees=a.nyquist_agrees and b.nyquist_agrees,
-        disagreements=(a.disagreements + b.disagreements)[:10],
-        nyquist_skipped=a.nyquist_skipped + b.nyquist_skipped,
-    )
 
 
 def _margins_of(spec: Spec, design: dict, family: Family) -> MarginResult:
@@ -531,16 +465,6 @@ class _Dense:
         self.tfs: dict = {}
         self.zpk_gap_db = 0.0
         self.direct_fallback = False
-
-    def absorb(self, part: dict, offset: int) -> None:
-        """Fold in another part's extremes and exact forms (:func:`_member_part`), its members
-        numbered from ``offset``; ties keep this object's members (lower indices)."""
-        for name, ext in part["ext"].items():
-            ext.imax = ext.imax + offset
-            ext.imin = ext.imin + offset
-            self.ext[name] = ext if name not in self.ext else self.ext[name].merge(ext)
-        for name, tf in part["tfs"].items():
-            self.tfs.setdefault(name, []).append(tf)
 
     def add(self, family: Family, offset: int = 0) -> None:
         """Evaluate more members and fold them into the extremes.

@@ -626,8 +626,7 @@ class _Run:
         settings, final = self.quick, False
         for _ in range(self.opts.max_rounds):
             t_start = time.perf_counter()
-            report = check(self.spec, self.solver.scaling.to_design(x), settings,
-                           executor=self._references.idle_executor())
+            report = check(self.spec, self.solver.scaling.to_design(x), settings)
             self._progress(x, report, "minimize", t_start)
             self.report = report
             if report.verified:
@@ -653,8 +652,7 @@ class _Run:
         target = info["t"]
         for _ in range(self.opts.max_rounds):
             t_start = time.perf_counter()
-            report = check(self.spec, self.solver.scaling.to_design(x), self.reference_settings,
-                           executor=self._references.idle_executor())
+            report = check(self.spec, self.solver.scaling.to_design(x), self.reference_settings)
             self._progress(x, report, "least_violation", t_start)
             self.report = report
             if report.worst_margin_db >= -target - report.tolerance_db:
@@ -676,8 +674,7 @@ class _Run:
         report = self.report
         if (report is None or report.design != design or report.members_checked < _full_members(spec)
                 or (spec.check.loop_margins and getattr(spec, "loop_text", None) and report.margins is None)):
-            # the reported verdict: the spec's own checker settings
-            report = check(spec, design, executor=self._references.idle_executor())
+            report = check(spec, design)  # the reported verdict: the spec's own checker settings
         reports = self._references.result()
         refs = {name: (reports[name], float(solver.objective(solver.scaling.to_x(d))))
                 for name, d in spec.reference_designs.items()}
@@ -740,17 +737,6 @@ class _ReferenceChecks:
                 self.future = self.pool.submit(check_many, spec, spec.reference_designs, settings)
             except (OSError, ValueError, RuntimeError):  # no fork here: serial fallback
                 self.pool = self.future = None
-
-    def idle_executor(self):
-        """The worker process once the reference checks are done, else ``None``.
-
-        A check then judges half of its members there (:func:`qftopt.check.check`'s
-        ``executor``; the report is the same either way). Before that the worker is busy, and
-        waiting for it would be slower than doing the work here.
-        """
-        if self.future is not None and self.future.done() and self.future.exception() is None:
-            return self.pool
-        return None
 
     def result(self) -> dict:
         """Name → CheckReport of every reference design."""

@@ -143,22 +143,3 @@ def test_argument_count_resolves_lightly_damped_pairs_by_local_refinement(monkey
     monkeypatch.setattr(importlib.import_module("qftopt.stability"), "REFINE_LEVELS", 0)
     coarse = qftopt.check(RESONANT, {"Kc": 1.0})
     assert not coarse.stability.nyquist_agrees
-
-
-def test_report_is_the_same_with_half_the_members_judged_in_another_process(paper_spec):
-    # check(..., executor=...) judges the second half of the sampled members in the executor's
-    # process (qftopt.solve passes its worker once the reference designs are done); the halves
-    # are always judged apart and merged, so the report must not change.
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    settings = dataclasses.replace(paper_spec.check, random_members=150)  # 333 members: split
-    assert 33 + 2 * 150 >= importlib.import_module("qftopt.check").SPLIT_MEMBERS
-    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork")) as pool:
-        for name in ("hand", "pi_only"):
-            design = paper_spec.reference_designs[name]
-            here = qftopt.check(paper_spec, design, settings).to_dict()
-            there = qftopt.check(paper_spec, design, settings, executor=pool).to_dict()
-            here.pop("seconds"), there.pop("seconds")
-            assert here == there
-            assert here["members_checked"] >= 333  # all sampled members (plus those the search adds)

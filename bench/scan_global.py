@@ -302,7 +302,7 @@ def main(argv=None) -> int:
             log(f"  {describe(k, kp)}: {'VERIFIED' if rep.verified else 'NOT VERIFIED'}, worst margin "
                 f"{rep.worst_margin_db:+.3f} dB")
     else:
-        log(f"no grid design with Kp < Kp* is feasible even on the samples (a relaxation of the continuous problem)")
+        log("no grid design with Kp < Kp* is feasible even on the samples (a relaxation of the continuous problem)")
     if 0.0 in best_below:
         m, k, kp = best_below[0.0]
         rep = qftopt.check(spec, design(k, kp))

@@ -81,27 +81,40 @@ class Zpk:
     def __call__(self, s) -> np.ndarray:
         """Evaluate at points ``s``; returns shape ``(n, len(s))``.
 
-        Members are grouped by which roots they have and evaluated in cache-sized blocks
-        (:data:`BLOCK_ELEMENTS`), zero and pole factors alternating so high orders do not
-        overflow.
+        Members are evaluated in cache-sized blocks (:meth:`blocks`), zero and pole factors
+        alternating so high orders do not overflow.
         """
         s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
         out = np.empty((len(self), len(s)), dtype=complex)
-        step = max(1, BLOCK_ELEMENTS // max(len(s), 1))
+        for r, zeros, poles in self.blocks(len(s)):
+            acc = np.empty((len(r), len(s)), dtype=complex)
+            acc[:] = self.k[r, None]
+            with np.errstate(all="ignore"):
+                out[r] = _fold_factors(acc, zeros, poles, lambda root, tmp: np.subtract(s[None, :], root, out=tmp))
+        return out
+
+    def blocks(self, points: int):
+        """Yield ``(rows, zeros, poles)`` for blocks of members that have the same roots, at most
+        :data:`BLOCK_ELEMENTS` member × point values each for ``points`` points (the root arrays
+        dense, without ``nan``)."""
+        step = max(1, BLOCK_ELEMENTS // max(points, 1))
         for rows, zeros, poles in self.groups():
             for a in range(0, len(rows), step):
-                r = rows[a:a + step]
-                acc = np.empty((len(r), len(s)), dtype=complex)
-                acc[:] = self.k[r, None]
-                tmp = np.empty_like(acc)
-                with np.errstate(all="ignore"):
-                    for j in range(max(zeros.shape[1], poles.shape[1])):
-                        if j < zeros.shape[1]:
-                            acc *= np.subtract(s[None, :], zeros[a:a + step, j:j + 1], out=tmp)
-                        if j < poles.shape[1]:
-                            acc /= np.subtract(s[None, :], poles[a:a + step, j:j + 1], out=tmp)
-                out[r] = acc
-        return out
+                yield rows[a:a + step], zeros[a:a + step], poles[a:a + step]
+
+
+def _fold_factors(acc: np.ndarray, zeros: np.ndarray, poles: np.ndarray, factor) -> np.ndarray:
+    """``acc · Π factor(z) / Π factor(p)`` in place, zero and pole factors alternating.
+
+    ``factor(root_column, tmp)`` writes the factor of one column of roots into ``tmp``.
+    """
+    tmp = np.empty_like(acc)
+    for j in range(max(zeros.shape[1], poles.shape[1])):
+        if j < zeros.shape[1]:
+            acc *= factor(zeros[:, j:j + 1], tmp)
+        if j < poles.shape[1]:
+            acc /= factor(poles[:, j:j + 1], tmp)
+    return acc
 
 
 def _compact(roots: np.ndarray) -> np.ndarray:
@@ -336,22 +349,14 @@ def _magnitude_blocks(tf: Zpk, omega: np.ndarray):
     w2 = omega * omega
     with np.errstate(divide="ignore"):
         gain_db = 20.0 * np.log10(np.abs(tf.k))
-    step = max(1, BLOCK_ELEMENTS // max(len(omega), 1))
-    for rows, zeros, poles in tf.groups():
-        for a in range(0, len(rows), step):
-            r = rows[a:a + step]
-            acc = np.ones((len(r), len(omega)))
-            tmp = np.empty_like(acc)
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                for j in range(max(zeros.shape[1], poles.shape[1])):
-                    if j < zeros.shape[1]:
-                        acc *= _squared_distance(zeros[a:a + step, j:j + 1], omega, w2, tmp)
-                    if j < poles.shape[1]:
-                        acc /= _squared_distance(poles[a:a + step, j:j + 1], omega, w2, tmp)
-                np.log10(acc, out=acc)
-                acc *= 10.0
-                acc += gain_db[r, None]
-            yield r, acc
+    for r, zeros, poles in tf.blocks(len(omega)):
+        acc = np.ones((len(r), len(omega)))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            _fold_factors(acc, zeros, poles, lambda root, tmp: _squared_distance(root, omega, w2, tmp))
+            np.log10(acc, out=acc)
+            acc *= 10.0
+            acc += gain_db[r, None]
+        yield r, acc
 
 
 def _squared_distance(root: np.ndarray, omega: np.ndarray, w2: np.ndarray, out: np.ndarray) -> np.ndarray:

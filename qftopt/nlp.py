@@ -108,6 +108,11 @@ class SpecModel:
         The tunable-free sub-expressions, evaluated numerically per sample.
     f_db : casadi.Function
         ``f_db(x, d) → 20log10|f|`` for one sample, ``d`` = [re, im of each slot].
+    f_db_grad : casadi.Function
+        ``f_db_grad(x, d) → (20log10|f|, its gradient in x)``, exact (SX).
+    f_db_hess : casadi.Function
+        ``f_db_hess(x, d, c) → c·∇²ₓ 20log10|f|``, exact (SX); mapped with the output summed, it
+        gives a weighted sum of per-sample Hessians (the Hessian of the Lagrangian).
     """
 
     def __init__(self, spec: Spec, item: SpecItem, scaling: Scaling):
@@ -123,6 +128,10 @@ class SpecModel:
         re, im = self._build(item.expr)
         value = 10.0 * ca.log10(re * re + im * im)
         self.f_db = ca.Function(f"f_db_{item.name}", [x, self._d], [value])
+        self.f_db_grad = ca.Function(f"f_db_grad_{item.name}", [x, self._d], [value, ca.gradient(value, x)])
+        weight = ca.SX.sym("c")
+        self.f_db_hess = ca.Function(f"f_db_hess_{item.name}", [x, self._d, weight],
+                                     [weight * ca.hessian(value, x)[0]])
 
     def depends(self, node) -> bool:
         """Whether a sub-expression depends on any tunable (memoized per block)."""

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import expr as ex
 from . import members as mem
+from .active_nlp import ActiveNLP
 from .check import CheckReport, check, check_many
 from .errors import SpecError
 from .nlp import SampleSet, Scaling, SpecModel
@@ -209,91 +210,6 @@ def _objective_function(spec: Spec, scaling: Scaling) -> ca.Function:
     return ca.Function("objective", [x], [ca.SX(value) if not isinstance(value, ca.SX) else value])
 
 
-class _NLP:
-    """One Ipopt problem on the active samples (rebuilt when the active set changes)."""
-
-    def __init__(self, samples: _Samples, active: list, objective: ca.Function, obj_scale: float,
-                 least_violation: bool, ipopt: dict):
-        self.samples = samples
-        self.active = active
-        n = len(samples.scaling.names)
-        x = ca.MX.sym("x", n)
-        t = ca.MX.sym("t") if least_violation else 0.0
-        g_parts, lbg, ubg = [], [], []
-        epi_vars, self.epi_layout = [], []
-        self.keys: list = []  # one key per constraint row, to carry multipliers to the next NLP
-        for k, (ss, rows) in enumerate(zip(samples.sets, active)):
-            if len(rows) == 0:
-                continue
-            f = ss.model.f_db.map(len(rows))(x, ca.DM(ss.data[rows].T)).T
-            cols = rows % len(ss.omega)
-            kind = ss.model.item.kind
-            if kind in ("upper", "lower"):
-                sign = 1.0 if kind == "upper" else -1.0
-                g_parts.append(sign * (f - ca.DM(ss.bound[cols])) - t)
-                lbg.append(np.full(len(rows), -np.inf))
-                ubg.append(np.zeros(len(rows)))
-                self.keys += [("f", k, int(r)) for r in rows]
-            else:
-                freqs = np.unique(cols)
-                lo = ca.MX.sym(f"lo{k}", len(freqs))
-                hi = ca.MX.sym(f"hi{k}", len(freqs))
-                epi_vars += [lo, hi]
-                self.epi_layout.append((k, freqs))
-                where = np.searchsorted(freqs, cols).tolist()
-                g_parts += [f - hi[where], lo[where] - f, hi - lo - ca.DM(ss.bound[freqs]) - t]
-                lbg += [np.full(len(rows), -np.inf)] * 2 + [np.full(len(freqs), -np.inf)]
-                ubg += [np.zeros(len(rows))] * 2 + [np.zeros(len(freqs))]
-                self.keys += ([("hi", k, int(r)) for r in rows] + [("lo", k, int(r)) for r in rows]
-                              + [("sp", k, int(j)) for j in freqs])
-        self.n_x = n
-        self.n_epi = int(sum(v.numel() for v in epi_vars))
-        z = ca.vertcat(x, *epi_vars, *( [t] if least_violation else []))
-        f_obj = t if least_violation else objective(x) / obj_scale
-        g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
-        self.lbg = np.concatenate(lbg) if lbg else np.zeros(0)
-        self.ubg = np.concatenate(ubg) if ubg else np.zeros(0)
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-8, "ipopt.max_iter": 300, "ipopt.constr_viol_tol": 1e-7,
-                "ipopt.mu_strategy": "adaptive"}
-        opts.update({f"ipopt.{k}" if not k.startswith("ipopt.") else k: v for k, v in ipopt.items()})
-        self.solver = ca.nlpsol("qft", "ipopt", {"x": z, "f": f_obj, "g": g}, opts)
-        self.least_violation = least_violation
-        self.size = {"variables": int(z.numel()), "constraints": int(g.numel())}
-
-    def solve(self, x0: np.ndarray, warm: dict | None = None) -> tuple[np.ndarray, dict]:
-        """Solve from ``x0``; ``warm`` (from a previous solve's ``info["warm"]``) supplies multipliers."""
-        lbx, ubx = self.samples.scaling.bounds()
-        z0 = [x0]
-        lbz, ubz = [lbx], [ubx]
-        for k, freqs in self.epi_layout:
-            vals = self.samples.sets[k].values_db(x0)[:, freqs]
-            z0 += [vals.min(axis=0), vals.max(axis=0)]
-            lbz += [np.full(len(freqs), -np.inf)] * 2
-            ubz += [np.full(len(freqs), np.inf)] * 2
-        if self.least_violation:
-            z0.append([warm["t"] if warm and warm.get("t") is not None else 10.0])
-            lbz.append([-np.inf])
-            ubz.append([np.inf])
-        z0 = np.concatenate(z0)
-        args = {}
-        if warm is not None:
-            lam = warm["lam_g"]
-            args["lam_g0"] = np.array([lam.get(key, 0.0) for key in self.keys])
-            lam_x = np.zeros(len(z0))
-            lam_x[: self.n_x] = warm["lam_x"]
-            args["lam_x0"] = lam_x
-        sol = self.solver(x0=z0, lbx=np.concatenate(lbz), ubx=np.concatenate(ubz),
-                          lbg=self.lbg, ubg=self.ubg, **args)
-        stats = self.solver.stats()
-        z = np.asarray(sol["x"]).ravel()
-        info = {"status": stats.get("return_status", "unknown"), "iterations": int(stats.get("iter_count", 0)),
-                "t": float(z[-1]) if self.least_violation else None,
-                "warm": {"lam_g": dict(zip(self.keys, np.asarray(sol["lam_g"]).ravel().tolist())),
-                         "lam_x": np.asarray(sol["lam_x"]).ravel()[: self.n_x],
-                         "t": float(z[-1]) if self.least_violation else None}}
-        return np.clip(z[: self.n_x], lbx, ubx), info
-
-
 def _local_minima_rows(m: np.ndarray, below: float) -> np.ndarray:
     """Flat indices of the per-member local minima along frequency of ``m`` that are below ``below``."""
     left = np.concatenate([np.full((m.shape[0], 1), np.inf), m[:, :-1]], axis=1)
@@ -431,7 +347,8 @@ class _Solver:
             warm = x is not x0 and _worst_violation(self.samples, x) + (info.get("t") or 0.0) > -0.3
             if warm:
                 ipopt.update(WARM_IPOPT)
-            nlp = _NLP(self.samples, active, self.objective, self.obj_scale, least_violation, ipopt)
+            nlp = ActiveNLP(self.samples.sets, active, self.scaling.bounds(), self.objective, self.obj_scale,
+                            least_violation, ipopt)
             x, info = nlp.solve(x, info["warm"]) if warm else nlp.solve(x0)
             if not np.all(np.isfinite(x)):  # Ipopt gave up on an invalid number: keep the start
                 x, info["status"] = np.asarray(x0, dtype=float), info["status"] + " (non-finite iterate)"

@@ -119,7 +119,7 @@ def test_a_start_ipopt_declares_infeasible_is_not_re_solved(monkeypatch, paper_s
     import importlib
 
     synthesis = importlib.import_module("qftopt.synthesis")
-    original = synthesis._NLP.solve
+    original = synthesis.ActiveNLP.solve
     calls = []
 
     def infeasible(self, x0, warm=None):
@@ -135,7 +135,7 @@ def test_a_start_ipopt_declares_infeasible_is_not_re_solved(monkeypatch, paper_s
     new_rows = synthesis._select(solver.samples, hi, 1e-3)
     start_rows = synthesis._select(solver.samples, x0, SolveOptions().near_db)
     assert any(np.setdiff1d(n, s).size for n, s in zip(new_rows, start_rows))  # would grow the NLP
-    monkeypatch.setattr(synthesis._NLP, "solve", infeasible)
+    monkeypatch.setattr(synthesis.ActiveNLP, "solve", infeasible)
     x, info = solver.local_solve(x0)
     assert len(calls) == 1
     assert not info["feasible"]

@@ -103,9 +103,9 @@ def member_margins(tf: Zpk) -> tuple:
         L = Zpk(tf.k[rows], tf.zeros[rows], tf.poles[rows])(1j * 10.0 ** logw)
         finite = np.isfinite(L)
         with np.errstate(all="ignore"):
-            g = np.log(np.abs(L))
-        # gain crossovers: sign change of log|L|
-        gi, gj = np.nonzero((np.sign(g[:, :-1]) != np.sign(g[:, 1:])) & finite[:, :-1] & finite[:, 1:])
+            g = np.sign(_squared_modulus_minus_one(L))
+        # gain crossovers: sign change of |L|² − 1 (that of log|L|, without the logarithm)
+        gi, gj = np.nonzero((g[:, :-1] != g[:, 1:]) & finite[:, :-1] & finite[:, 1:])
         gain.append((rows[gi], gj))
         # phase crossovers: sign change of Im L with Re L < 0 at both ends
         im = np.sign(L.imag)
@@ -117,7 +117,7 @@ def member_margins(tf: Zpk) -> tuple:
     rows, j = (np.concatenate(v) for v in zip(*gain))
     if len(rows):
         ev = _Rows(tf, rows)
-        w = _bisect(ev, logw[j], logw[j + 1], lambda v: np.log(np.abs(v)))
+        w = _bisect(ev, logw[j], logw[j + 1], _squared_modulus_minus_one)
         val = ev(1j * 10.0 ** w)
         with np.errstate(all="ignore"):
             ok = np.abs(np.log(np.abs(val))) < 1e-6
@@ -131,6 +131,11 @@ def member_margins(tf: Zpk) -> tuple:
         with np.errstate(divide="ignore"):
             _keep_nearest_zero(gm, w_gm, rows[ok], -20.0 * np.log10(np.abs(val[ok])), 10.0 ** w[ok])
     return gm, w_gm, pm, w_pm
+
+
+def _squared_modulus_minus_one(v: np.ndarray) -> np.ndarray:
+    """``|v|² − 1``: the sign of ``log|v|`` in real arithmetic (no ``abs``, no logarithm)."""
+    return v.real * v.real + v.imag * v.imag - 1.0
 
 
 def _keep_nearest_zero(best: np.ndarray, where: np.ndarray, rows: np.ndarray, margin: np.ndarray,

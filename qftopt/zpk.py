@@ -22,6 +22,11 @@ from .expr import Ops
 
 MATCH_RTOL = 1e-9
 
+POLES_PER_DIVISION = 8
+"""Pole factors multiplied together before one complex division in :meth:`Zpk.__call__`: the
+product stays within float64 range for |s − p| up to 1e38, and 8 poles cost 8 multiplications
+and one division instead of 8 divisions."""
+
 BLOCK_ELEMENTS = 50_000
 """Members × frequencies per block of :func:`magnitude_db`: the temporaries (400 kB) stay in
 the CPU cache, about 3× faster than whole-array passes on the paper's 4033 × 801 grid."""
@@ -81,8 +86,10 @@ class Zpk:
     def __call__(self, s) -> np.ndarray:
         """Evaluate at points ``s``; returns shape ``(n, len(s))``.
 
-        Members are evaluated in cache-sized blocks (:meth:`blocks`), zero and pole factors
-        alternating so high orders do not overflow.
+        Members are evaluated in cache-sized blocks (:meth:`blocks`); the pole factors are
+        multiplied into a separate denominator that divides the numerator every
+        :data:`POLES_PER_DIVISION` poles (a complex division costs numpy about nine
+        multiplications), so high orders do not overflow either.
         """
         s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
         out = np.empty((len(self), len(s)), dtype=complex)
@@ -90,7 +97,7 @@ class Zpk:
             acc = np.empty((len(r), len(s)), dtype=complex)
             acc[:] = self.k[r, None]
             with np.errstate(all="ignore"):
-                out[r] = _fold_factors(acc, zeros, poles, lambda root, tmp: np.subtract(s[None, :], root, out=tmp))
+                out[r] = _fold_complex(acc, zeros, poles, s[None, :])
         return out
 
     def blocks(self, points: int):
@@ -114,6 +121,32 @@ def _fold_factors(acc: np.ndarray, zeros: np.ndarray, poles: np.ndarray, factor)
             acc *= factor(zeros[:, j:j + 1], tmp)
         if j < poles.shape[1]:
             acc /= factor(poles[:, j:j + 1], tmp)
+    return acc
+
+
+def _fold_complex(acc: np.ndarray, zeros: np.ndarray, poles: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``acc · Π(s − z) / Π(s − p)`` in place, for complex ``acc`` and points ``s``.
+
+    Zero factors multiply ``acc``; pole factors multiply a denominator, which divides ``acc``
+    after every :data:`POLES_PER_DIVISION` poles and at the end.
+    """
+    tmp = np.empty_like(acc)
+    den = None
+    pending = 0
+    for j in range(max(zeros.shape[1], poles.shape[1])):
+        if j < zeros.shape[1]:
+            acc *= np.subtract(s, zeros[:, j:j + 1], out=tmp)
+        if j < poles.shape[1]:
+            if den is None:
+                den = np.subtract(s, poles[:, j:j + 1], out=np.empty_like(acc))
+            else:
+                den *= np.subtract(s, poles[:, j:j + 1], out=tmp)
+            pending += 1
+            if pending == POLES_PER_DIVISION:
+                acc /= den
+                den, pending = None, 0
+    if den is not None:
+        acc /= den
     return acc
 
 

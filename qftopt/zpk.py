@@ -240,20 +240,22 @@ def roots_batched(coeffs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     trail = np.where(nonzero.any(axis=1), np.argmax(nonzero[:, ::-1], axis=1), 0)
     lead = np.where(lead_idx < width, coeffs[np.arange(n), np.minimum(lead_idx, width - 1)], 0.0)
     roots = np.full((n, max(width - 1, 0)), np.nan, dtype=complex)
-    patterns = np.stack([lead_idx, trail], axis=1)
-    for li, tr in np.unique(patterns, axis=0):
-        rows = np.where((lead_idx == li) & (trail == tr))[0]
+    keys = lead_idx * (width + 1) + trail  # one integer per (leading, trailing) zero pattern
+    for key in np.unique(keys):
+        li, tr = divmod(int(key), width + 1)
+        rows = np.flatnonzero(keys == key)
         deg = width - 1 - li - tr  # degree of the part without roots at 0
         if li >= width:
             continue
         if tr:
             roots[rows, :tr] = 0.0
-        if deg > 0:
+        if deg == 1:
+            roots[rows, tr] = -coeffs[rows, li + 1] / coeffs[rows, li]
+        elif deg > 1:
             c = coeffs[rows, li:width - tr]
             comp = np.zeros((len(rows), deg, deg))
             comp[:, 0, :] = -c[:, 1:] / c[:, :1]
-            if deg > 1:
-                comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+            comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
             roots[rows, tr:tr + deg] = np.linalg.eigvals(comp)
     return lead, roots
 

@@ -43,7 +43,7 @@ class Zpk:
         Complex roots; ``nan`` where a member has fewer roots.
     """
 
-    __slots__ = ("k", "zeros", "poles", "_groups")
+    __slots__ = ("k", "zeros", "poles", "_groups", "_magnitude")
 
     def __init__(self, k, zeros, poles):
         self.k = np.asarray(k, dtype=float)
@@ -108,20 +108,6 @@ class Zpk:
         for rows, zeros, poles in self.groups():
             for a in range(0, len(rows), step):
                 yield rows[a:a + step], zeros[a:a + step], poles[a:a + step]
-
-
-def _fold_factors(acc: np.ndarray, zeros: np.ndarray, poles: np.ndarray, factor) -> np.ndarray:
-    """``acc · Π factor(z) / Π factor(p)`` in place, zero and pole factors alternating.
-
-    ``factor(root_column, tmp)`` writes the factor of one column of roots into ``tmp``.
-    """
-    tmp = np.empty_like(acc)
-    for j in range(max(zeros.shape[1], poles.shape[1])):
-        if j < zeros.shape[1]:
-            acc *= factor(zeros[:, j:j + 1], tmp)
-        if j < poles.shape[1]:
-            acc /= factor(poles[:, j:j + 1], tmp)
-    return acc
 
 
 def _fold_complex(acc: np.ndarray, zeros: np.ndarray, poles: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -335,10 +321,11 @@ def concat(parts: list) -> Zpk:
 def magnitude_db(tf: Zpk, omega: np.ndarray) -> np.ndarray:
     """``20·log10|f(jω)|`` of every member, shape ``(n, len(omega))``, from the roots.
 
-    ``|jω − r|² = Re(r)² + (ω − Im r)²`` per root (``Re(r)² + ω²`` for real roots), multiplied
-    out in real arithmetic, zero and pole factors alternating so high orders do not overflow;
-    members are grouped by which roots they have, so absent roots cost nothing, and evaluated
-    in cache-sized blocks.
+    ``|jω − r|² = Re(r)² + (ω − Im r)²`` per root (``Re(r)² + ω²`` for real roots), a conjugate
+    pair as one factor ``(|r|² − ω²)² + 4Re(r)²ω²``, multiplied out in real arithmetic, zero and
+    pole factors alternating so high orders do not overflow; members are grouped by which roots
+    they have, so absent roots cost nothing, and evaluated in cache-sized blocks
+    (:func:`_magnitude_blocks`).
     """
     omega = np.asarray(omega, dtype=float).ravel()
     out = np.empty((len(tf), len(omega)))
@@ -380,25 +367,119 @@ def magnitude_extremes(tf: Zpk, omega: np.ndarray) -> tuple:
 
 
 def _magnitude_blocks(tf: Zpk, omega: np.ndarray):
-    """Yield ``(member rows, 20·log10|f| of those rows)`` in cache-sized blocks."""
+    """Yield ``(member rows, 20·log10|f| of those rows)`` in cache-sized blocks.
+
+    The yielded array is a reused buffer, valid until the next block is requested.
+    ``|f|²/k²`` is the product of the zeros' squared factors over that of the poles'
+    (:func:`_magnitude_factors`); the poles' product is kept apart and divides the zeros' every
+    :data:`POLES_PER_DIVISION` root degrees (a real division costs about three multiplications).
+    """
     w2 = omega * omega
     with np.errstate(divide="ignore"):
         gain_db = 20.0 * np.log10(np.abs(tf.k))
-    for r, zeros, poles in tf.blocks(len(omega)):
-        acc = np.ones((len(r), len(omega)))
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            _fold_factors(acc, zeros, poles, lambda root, tmp: _squared_distance(root, omega, w2, tmp))
-            np.log10(acc, out=acc)
-            acc *= 10.0
-            acc += gain_db[r, None]
-        yield r, acc
+    step = max(1, BLOCK_ELEMENTS // max(len(omega), 1))
+    buffers = np.empty((4, min(step, len(tf)), len(omega)))  # allocated once: no page faults per block
+    for r, zero_factors, pole_factors in _magnitude_factors(tf):
+        for a in range(0, len(r), step):
+            rows = r[a:a + step]
+            acc, den, tmp, aux = buffers[:, :len(rows)]
+            acc.fill(1.0)
+            pending = 0  # root degree of the poles multiplied into ``den`` since the last division
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                for j in range(max(len(zero_factors), len(pole_factors))):
+                    if j < len(zero_factors):
+                        acc *= _factor(zero_factors[j], a, step, omega, w2, tmp, aux)
+                    if j < len(pole_factors):
+                        factor = _factor(pole_factors[j], a, step, omega, w2, tmp if pending else den, aux)
+                        if pending:
+                            den *= factor
+                        pending += pole_factors[j][0]
+                        if pending >= POLES_PER_DIVISION:
+                            acc /= den
+                            pending = 0
+                if pending:
+                    acc /= den
+                np.log10(acc, out=acc)
+                acc *= 10.0
+                acc += gain_db[rows, None]
+            yield rows, acc
 
 
-def _squared_distance(root: np.ndarray, omega: np.ndarray, w2: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """``|jω − r|²`` for a column of roots ``r`` (shape ``(rows, 1)``), written into ``out``."""
-    if not root.imag.any():
-        return np.add(w2[None, :], root.real ** 2, out=out)
-    np.subtract(omega[None, :], root.imag, out=out)
+def _factor(factor: tuple, a: int, step: int, omega, w2, out: np.ndarray, aux: np.ndarray) -> np.ndarray:
+    """One squared factor ``|jω − r|²`` (or a conjugate pair's product) for rows ``a:a+step``.
+
+    ``factor`` is ``(1, re², None)`` for a real root, ``(1, re², im)`` for a complex one and
+    ``(2, |r|², 4re²)`` for a conjugate pair: ``(|r|² − ω²)² + 4re²·ω²``.
+    """
+    degree, c, d = factor
+    c = c[a:a + step]
+    if degree == 2:
+        np.subtract(c, w2[None, :], out=out)
+        np.square(out, out=out)
+        np.multiply(d[a:a + step], w2[None, :], out=aux)
+        out += aux
+        return out
+    if d is None:
+        return np.add(w2[None, :], c, out=out)
+    np.subtract(omega[None, :], d[a:a + step], out=out)
     np.square(out, out=out)
-    out += root.real ** 2
+    out += c
+    return out
+
+
+def _magnitude_factors(tf: Zpk) -> list:
+    """Members grouped for :func:`_magnitude_blocks`: ``[(rows, zero factors, pole factors)]``.
+
+    Within a root-presence group (:meth:`Zpk.groups`), members are grouped further by how
+    many of their zeros and poles are complex and whether those come in exact conjugate
+    pairs (true for roots of real polynomials); then each pair is one quadratic factor,
+    ``|jω − r|²·|jω − r̄|² = (|r|² − ω²)² + 4(Re r)²ω²``, which costs about half of two single
+    factors. The grouping depends on each member's own roots only, so a member's values do
+    not depend on which other members are evaluated with it.
+    """
+    cached = getattr(tf, "_magnitude", None)
+    if cached is not None:
+        return cached
+    out = []
+    for rows, zeros, poles in tf.groups():
+        zs, zc, zok = _conjugate_layout(zeros)
+        ps, pc, pok = _conjugate_layout(poles)
+        keys = (zc * (zeros.shape[1] + 1) + pc) * 2 + (zok & pok)
+        for key in np.unique(keys):
+            sel = np.flatnonzero(keys == key)
+            paired = bool(key % 2)
+            out.append((rows[sel], _factors(zs[sel] if paired else zeros[sel], int(zc[sel[0]]) if paired else 0),
+                        _factors(ps[sel] if paired else poles[sel], int(pc[sel[0]]) if paired else 0)))
+    tf._magnitude = out
+    return out
+
+
+def _conjugate_layout(roots: np.ndarray) -> tuple:
+    """Per member: roots sorted complex first (by real part, ``|Im|``, ``Im``), the number of
+    complex roots, and whether each complex root at an even position is followed by its
+    conjugate."""
+    n, m = roots.shape
+    if m == 0:
+        return roots, np.zeros(n, dtype=np.int64), np.ones(n, dtype=bool)
+    real = roots.imag == 0
+    order = np.lexsort((roots.imag, np.abs(roots.imag), roots.real, real), axis=-1)
+    ordered = np.take_along_axis(roots, order, axis=1)
+    count = (~real).sum(axis=1)
+    first, second = ordered[:, 0:m - 1:2], ordered[:, 1:m:2]
+    conj = (second == np.conj(first)) & (first.imag < 0)
+    inside = np.arange(first.shape[1])[None, :] < (count // 2)[:, None]
+    ok = (count % 2 == 0) & np.all(conj | ~inside, axis=1)
+    return ordered, count, ok
+
+
+def _factors(roots: np.ndarray, paired: int) -> list:
+    """The squared factors of :func:`_factor` for a group: the first ``paired`` roots (complex,
+    in conjugate pairs) two at a time, the others one at a time."""
+    out = []
+    for j in range(0, paired, 2):
+        r = roots[:, j:j + 1]
+        out.append((2, r.real ** 2 + r.imag ** 2, 4.0 * r.real ** 2))
+    for j in range(paired, roots.shape[1]):
+        r = roots[:, j:j + 1]
+        out.append((1, r.real ** 2, r.imag if r.imag.any() else None))
     return out

@@ -449,7 +449,10 @@ def _chunks(n: int, m: int) -> list:
 
 
 def _zpk_rows(tf: Zpk, start: int, stop: int) -> Zpk:
-    """Members ``start:stop`` of a batched exact form."""
+    """Members ``start:stop`` of a batched exact form (``tf`` itself for all of them, so that
+    its cached root layouts serve repeated evaluations, e.g. the refinement's)."""
+    if start == 0 and stop >= len(tf):
+        return tf
     return Zpk(tf.k[start:stop], tf.zeros[start:stop], tf.poles[start:stop])
 
 

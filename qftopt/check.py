@@ -483,19 +483,11 @@ class _Dense:
         for name, tf in tfs.items():
             self.tfs.setdefault(name, []).append(tf)
         n = len(family)
+        gaps = self._agreement_gaps(family, exprs, tfs)
         for name, omega in self.union.items():
             tf = tfs[name]
             chunks = _chunks(n, len(omega))
-            probe = np.unique(np.r_[np.arange(0, len(omega), 8), len(omega) - 1])
-            # pass 1: the agreement probe, chunk by chunk (the fallback is decided for all members)
-            gap = 0.0
-            for start, stop in chunks:
-                sub = family.take(np.arange(start, stop))
-                direct = self.ev.response_db(sub, omega[probe], {name: exprs[name]})[name]
-                _require_finite(self.spec, name, direct, omega[probe], sub)
-                g = np.abs(direct - magnitude_db(_zpk_rows(tf, start, stop), omega[probe]))
-                if g.size:
-                    gap = max(gap, float(np.max(np.where(np.isfinite(g), g, np.inf))))
+            gap = gaps[name]
             self.zpk_gap_db = max(self.zpk_gap_db, gap)
             use_direct = not gap <= ZPK_AGREEMENT_DB
             self.direct_fallback |= use_direct
@@ -522,6 +514,31 @@ class _Dense:
                     if bad.any():
                         raise SpecError(f"the bound is not finite and nonzero at {omega[bad][0]:.6g} rad/s "
                                         "(a pole or zero on the jω axis inside the range?)", f"specs[{i}].{key}")
+
+    def _agreement_gaps(self, family: Family, exprs: dict, tfs: dict) -> dict:
+        """Per expression, the largest |direct − exact form| (dB) over every member at every 8th
+        point of its grid (the probe deciding the fallback for all members).
+
+        Expressions on the same grid are evaluated directly in one call, so the blocks they
+        share (``1 + LO + LI`` of ``T`` and ``TD``) are computed once.
+        """
+        grids: dict = {}
+        for name, omega in self.union.items():
+            grids.setdefault(omega.tobytes(), (omega, []))[1].append(name)
+        gaps = {}
+        for omega, names in grids.values():
+            probe = np.unique(np.r_[np.arange(0, len(omega), 8), len(omega) - 1])
+            gap = dict.fromkeys(names, 0.0)
+            for start, stop in _chunks(len(family), len(omega)):
+                sub = family.take(np.arange(start, stop))
+                direct = self.ev.response_db(sub, omega[probe], {name: exprs[name] for name in names})
+                for name in names:
+                    _require_finite(self.spec, name, direct[name], omega[probe], sub)
+                    g = np.abs(direct[name] - magnitude_db(_zpk_rows(tfs[name], start, stop), omega[probe]))
+                    if g.size:
+                        gap[name] = max(gap[name], float(np.max(np.where(np.isfinite(g), g, np.inf))))
+            gaps.update(gap)
+        return gaps
 
     def margins(self) -> list:
         """Per spec: (margin, binding member, low member or None, grid)."""

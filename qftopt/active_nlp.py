@@ -189,6 +189,7 @@ class ActiveNLP:
         opts = dict(IPOPT_DEFAULTS, jac_g=jac_g, hess_lag=hess_lag)
         opts.update({f"ipopt.{k}" if not k.startswith("ipopt.") else k: v for k, v in ipopt.items()})
         self.problem = {"x": z, "f": f_obj, "g": g}
+        self.g_at = ca.Function("g", [z, p], [g])
         self.jac_g, self.hess_lag = jac_g, hess_lag
         self.solver = ca.nlpsol("qft", "ipopt", self.problem, opts)
         self.size = {"variables": int(n_z), "constraints": int(rows.n_rows)}
@@ -212,10 +213,14 @@ class ActiveNLP:
             lbz += [np.full(len(freqs), -np.inf)] * 2
             ubz += [np.full(len(freqs), np.inf)] * 2
         if self.least_violation:
-            z0.append([warm["t"] if warm and warm.get("t") is not None else 10.0])
+            z0.append([warm["t"] if warm and warm.get("t") is not None else 0.0])
             lbz.append([-np.inf])
             ubz.append([np.inf])
         z0 = np.concatenate(z0)
+        if self.least_violation and not (warm and warm.get("t") is not None):
+            # Cold start at the start's own largest row violation, so that Ipopt improves on it
+            # from there rather than from an arbitrary t far from any row.
+            z0[-1] = float(np.max(np.asarray(self.g_at(z0, [])).ravel(), initial=0.0))
         args = {}
         if warm is not None:
             lam = warm["lam_g"]

@@ -63,3 +63,34 @@ def test_custom_derivatives_are_what_ipopt_calls(paper_solver):
                     False, {})
     assert nlp.solver.get_function("nlp_hess_l").name() == "hess_lag"
     assert nlp.solver.get_function("nlp_jac_g").name() == "jac_g"
+
+
+def test_cold_least_violation_solve_starts_at_the_starts_own_violation(paper_solver):
+    """t starts at the start's largest row violation (not at an arbitrary value), and Ipopt ends
+    no worse than that. With t = 10 dB at the start, Ipopt wandered to designs far from the
+    start on the Table I box: re-solves of one exchange round ended at t = 13.8 dB although the
+    start violated those rows by at most 2.26 dB (5 rounds, 19 s; now 2 rounds, 8 s)."""
+    solver = paper_solver
+    x0 = solver.scaling.to_x(solver.spec.reference_designs["pi_only"])  # infeasible at the start
+    active = _select(solver.samples, x0, solver.options.near_db)
+    nlp = ActiveNLP(solver.samples.sets, active, solver.scaling.bounds(), solver.objective, solver.obj_scale,
+                    True, {})
+    seen = {}
+    original = nlp.solver
+
+    class Spy:
+        def __call__(self, **kwargs):
+            seen.update(kwargs)
+            return original(**kwargs)
+
+        def stats(self):
+            return original.stats()
+
+    nlp.solver = Spy()
+    _, info = nlp.solve(x0)
+    z0 = np.asarray(seen["x0"], dtype=float).copy()
+    z0[-1] = 0.0
+    start_violation = float(np.max(np.asarray(nlp.g_at(z0, [])).ravel()))
+    assert start_violation > 0.3  # the start is infeasible on these rows (0.44 dB on the coarse samples)
+    assert seen["x0"][-1] == pytest.approx(start_violation, rel=1e-12)
+    assert info["t"] <= start_violation + 1e-7

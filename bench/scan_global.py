@@ -356,9 +356,11 @@ def main(argv=None) -> int:
                     f"({k05 - kp_star:+.2f} V/m). ")
     if feas_polished:
         kps_ = [d["Kp"] for d in feas_polished]
-        verdict += (f"Local solves from the best grid designs of {len(polished)} distinct regions all end at Kp "
-                    f"{min(kps_):.4f}..{max(kps_):.4f} V/m "
-                    f"({sum(1 for d in feas_polished if d['Kp'] < kp_star - 1e-3)} below Kp* - 0.001 V/m). ")
+        at_star = sum(1 for k in kps_ if abs(k - kp_star) <= 1e-3)
+        verdict += (f"Local solves from the best grid designs of {len(polished)} distinct regions end at Kp "
+                    f"{min(kps_):.4f}..{max(kps_):.4f} V/m: {at_star} at Kp*, "
+                    f"{sum(1 for k in kps_ if k > kp_star + 1e-3)} at a worse local optimum, "
+                    f"{sum(1 for d in feas_polished if d['Kp'] < kp_star - 1e-3)} below Kp* - 0.001 V/m. ")
     verdict += ("The scan covers Ki in [0, 60] V/(m s) of the tunable box's [0, 500] and Kp up to Kp* + 1 V/m "
                 "(only Kp < Kp* matters for the question).")
     verdict_lines = [verdict]

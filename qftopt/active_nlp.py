@@ -12,7 +12,8 @@ least-violation variable, the bound itself). So the constraint Jacobian is
 Hessian of :class:`~qftopt.nlp.SpecModel`, mapped over the samples (the Hessians with the
 output summed), and handed to ``nlpsol`` as ``jac_g`` and ``hess_lag``. They are the exact
 derivatives CasADi would generate, without differentiating the mapped MX graph at every
-iteration (measured on the paper's solve: 2.0 ms per Hessian call before, see ``bench/``).
+iteration. Measured with CasADi's timing statistics on one serial solve of the paper: Hessian
+0.73 s in 368 calls before, 0.15 s in 376 calls with these; Jacobian 0.32 s before, 0.06 s.
 """
 
 from __future__ import annotations

@@ -195,8 +195,13 @@ class ActiveNLP:
         self.solver = ca.nlpsol("qft", "ipopt", self.problem, opts)
         self.size = {"variables": int(n_z), "constraints": int(rows.n_rows)}
 
-    def solve(self, x0: np.ndarray, warm: dict | None = None) -> tuple[np.ndarray, dict]:
+    def solve(self, x0: np.ndarray, warm: dict | None = None, local: bool = False) -> tuple[np.ndarray, dict]:
         """Solve from ``x0``; ``warm`` (from a previous solve's ``info["warm"]``) supplies multipliers.
+
+        ``local`` (least violation, cold): start ``t`` at ``x0``'s own largest row violation
+        instead of 10 dB, so that Ipopt improves on ``x0`` from there; for refining a design
+        (an exchange round's re-solve). From a spread of starts, the high start explores better
+        (the small servo of ``tests/test_solve.py`` finds a feasible design only that way).
 
         Returns
         -------
@@ -213,14 +218,14 @@ class ActiveNLP:
             z0 += [vals.min(axis=0), vals.max(axis=0)]
             lbz += [np.full(len(freqs), -np.inf)] * 2
             ubz += [np.full(len(freqs), np.inf)] * 2
+        cold = not (warm and warm.get("t") is not None)
         if self.least_violation:
-            z0.append([warm["t"] if warm and warm.get("t") is not None else 0.0])
+            z0.append([10.0 if cold else warm["t"]])
             lbz.append([-np.inf])
             ubz.append([np.inf])
         z0 = np.concatenate(z0)
-        if self.least_violation and not (warm and warm.get("t") is not None):
-            # Cold start at the start's own largest row violation, so that Ipopt improves on it
-            # from there rather than from an arbitrary t far from any row.
+        if self.least_violation and cold and local:
+            z0[-1] = 0.0
             z0[-1] = float(np.max(np.asarray(self.g_at(z0, [])).ravel(), initial=0.0))
         args = {}
         if warm is not None:

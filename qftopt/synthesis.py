@@ -326,12 +326,13 @@ class _Solver:
         return self.options.max_seconds - (time.perf_counter() - self.t0)
 
     def local_solve(self, x0: np.ndarray, least_violation: bool = False,
-                    shared: list | None = None) -> tuple[np.ndarray, dict]:
+                    shared: list | None = None, refine: bool = False) -> tuple[np.ndarray, dict]:
         """Constraint generation from one start: solve, add violated candidates, re-solve.
 
         ``shared`` (per-spec row sets) is merged into the first NLP and updated with the final
         active rows, so that later starts of a multi-start begin with the rows that bound
-        earlier ones.
+        earlier ones. ``refine``: ``x0`` is a design to improve (an exchange round's re-solve),
+        so cold least-violation solves start at its own violation (:meth:`ActiveNLP.solve`).
         """
         active = _select(self.samples, x0, self.options.near_db, 0.0)
         if shared is not None:
@@ -349,7 +350,7 @@ class _Solver:
                 ipopt.update(WARM_IPOPT)
             nlp = ActiveNLP(self.samples.sets, active, self.scaling.bounds(), self.objective, self.obj_scale,
                             least_violation, ipopt)
-            x, info = nlp.solve(x, info["warm"]) if warm else nlp.solve(x0)
+            x, info = nlp.solve(x, info["warm"]) if warm else nlp.solve(x0, local=refine)
             if not np.all(np.isfinite(x)):  # Ipopt gave up on an invalid number: keep the start
                 x, info["status"] = np.asarray(x0, dtype=float), info["status"] + " (non-finite iterate)"
             self.last_status = info["status"]
@@ -578,7 +579,7 @@ class _Run:
                 break
             if self.solver.time_left() <= 0:
                 break
-            x, info = self.solver.local_solve(x, True)
+            x, info = self.solver.local_solve(x, True, refine=True)
             target = info["t"]
         return x, target
 

@@ -65,11 +65,11 @@ def test_custom_derivatives_are_what_ipopt_calls(paper_solver):
     assert nlp.solver.get_function("nlp_jac_g").name() == "jac_g"
 
 
-def test_cold_least_violation_solve_starts_at_the_starts_own_violation(paper_solver):
-    """t starts at the start's largest row violation (not at an arbitrary value), and Ipopt ends
-    no worse than that. With t = 10 dB at the start, Ipopt wandered to designs far from the
-    start on the Table I box: re-solves of one exchange round ended at t = 13.8 dB although the
-    start violated those rows by at most 2.26 dB (5 rounds, 19 s; now 2 rounds, 8 s)."""
+def test_cold_least_violation_refinement_starts_at_the_designs_own_violation(paper_solver):
+    """Refining a design (``local=True``), t starts at its largest row violation (not at 10 dB)
+    and Ipopt ends no worse than that. From 10 dB, Ipopt wandered far from the design on the
+    Table I box: re-solves of one exchange round ended at t = 13.8 dB although the design
+    violated those rows by at most 2.26 dB (5 rounds, 19 s; now 2 rounds, 8 s)."""
     solver = paper_solver
     x0 = solver.scaling.to_x(solver.spec.reference_designs["pi_only"])  # infeasible at the start
     active = _select(solver.samples, x0, solver.options.near_db)
@@ -87,7 +87,7 @@ def test_cold_least_violation_solve_starts_at_the_starts_own_violation(paper_sol
             return original.stats()
 
     nlp.solver = Spy()
-    _, info = nlp.solve(x0)
+    _, info = nlp.solve(x0, local=True)
     z0 = np.asarray(seen["x0"], dtype=float).copy()
     z0[-1] = 0.0
     start_violation = float(np.max(np.asarray(nlp.g_at(z0, [])).ravel()))

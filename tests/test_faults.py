@@ -109,9 +109,9 @@ def test_table_box_is_infeasible_with_about_2_db():
     r = qftopt.solve(os.path.join(ROOT, "specs", "paper_table_box.yaml"))
     assert r.status == "infeasible" and not r.verified
     assert 1.5 < r.least_violation_db < 3.0
-    # Regression bound: the least violation found by earlier versions was 2.2451 dB (one version
-    # wandered to 2.2461 dB in 5 rounds before cold least-violation solves started at the
-    # start's own violation); measured now: 2.2450 dB, 2 rounds.
+    # Regression bound: earlier versions found 2.2451 dB (one wandered to 2.2461 dB in 5 rounds
+    # before an exchange round's least-violation re-solves started at the design's own
+    # violation); measured now: 2.2451 dB, 2 rounds.
     assert r.least_violation_db <= 2.2452
     assert {b["spec"] for b in r.binding} & {"robust_stability", "disturbance"}
 
@@ -126,8 +126,8 @@ def test_a_start_ipopt_declares_infeasible_is_not_re_solved(monkeypatch, paper_s
     original = synthesis.ActiveNLP.solve
     calls = []
 
-    def infeasible(self, x0, warm=None):
-        x, info = original(self, x0, warm)
+    def infeasible(self, x0, warm=None, **kwargs):
+        x, info = original(self, x0, warm, **kwargs)
         calls.append(info["status"])
         info["status"] = "Infeasible_Problem_Detected"
         return hi.copy(), info  # a restoration iterate far outside the sampled constraints

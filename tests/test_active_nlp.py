@@ -69,7 +69,7 @@ def test_cold_least_violation_refinement_starts_at_the_designs_own_violation(pap
     """Refining a design (``local=True``), t starts at its largest row violation (not at 10 dB)
     and Ipopt ends no worse than that. From 10 dB, Ipopt wandered far from the design on the
     Table I box: re-solves of one exchange round ended at t = 13.8 dB although the design
-    violated those rows by at most 2.26 dB (5 rounds, 19 s; now 2 rounds, 8 s)."""
+    violated those rows by at most 2.26 dB (5 rounds, 19 s; now 2 rounds, 9.6 s)."""
     solver = paper_solver
     x0 = solver.scaling.to_x(solver.spec.reference_designs["pi_only"])  # infeasible at the start
     active = _select(solver.samples, x0, solver.options.near_db)

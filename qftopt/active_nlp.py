@@ -99,10 +99,10 @@ class ActiveNLP:
         n = len(bounds[0])
         rows = _Rows()
         self.keys: list = []
-        self.epi_layout: list = []   # (spec index, frequency columns, z offset of lo; hi follows)
+        self.epi_layout: list = []   # (spec index, frequency columns): its lo then hi variables in z
         blocks = []                  # (model, data DM (2·slots × m), sample offset, m)
         n_samples, n_z = 0, n
-        t_col = -1
+        t_col = -1                   # the least-violation column, placed last once n_z is known
         for k, (ss, act) in enumerate(zip(sets, active)):
             m = len(act)
             if m == 0:

@@ -110,30 +110,38 @@ class Zpk:
                 yield rows[a:a + step], zeros[a:a + step], poles[a:a + step]
 
 
-def _fold_complex(acc: np.ndarray, zeros: np.ndarray, poles: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``acc · Π(s − z) / Π(s − p)`` in place, for complex ``acc`` and points ``s``.
+def _fold(acc: np.ndarray, den: np.ndarray, tmp: np.ndarray, zeros: list, poles: list) -> np.ndarray:
+    """``acc · Π zero factors / Π pole factors`` in place, zero and pole factors alternating.
 
-    Zero factors multiply ``acc``; pole factors multiply a denominator, which divides ``acc``
-    after every :data:`POLES_PER_DIVISION` poles and at the end.
+    Each factor is ``(degree, fill)``, ``fill(out)`` writing it into ``out`` and returning it.
+    The pole factors multiply ``den``, which divides ``acc`` once their degrees reach
+    :data:`POLES_PER_DIVISION` and at the end (one division instead of one per pole).
     """
-    tmp = np.empty_like(acc)
-    den = None
-    pending = 0
-    for j in range(max(zeros.shape[1], poles.shape[1])):
-        if j < zeros.shape[1]:
-            acc *= np.subtract(s, zeros[:, j:j + 1], out=tmp)
-        if j < poles.shape[1]:
-            if den is None:
-                den = np.subtract(s, poles[:, j:j + 1], out=np.empty_like(acc))
+    pending = 0  # root degree of the poles multiplied into ``den`` since the last division
+    for j in range(max(len(zeros), len(poles))):
+        if j < len(zeros):
+            acc *= zeros[j][1](tmp)
+        if j < len(poles):
+            degree, fill = poles[j]
+            if pending:
+                den *= fill(tmp)
             else:
-                den *= np.subtract(s, poles[:, j:j + 1], out=tmp)
-            pending += 1
-            if pending == POLES_PER_DIVISION:
+                fill(den)
+            pending += degree
+            if pending >= POLES_PER_DIVISION:
                 acc /= den
-                den, pending = None, 0
-    if den is not None:
+                pending = 0
+    if pending:
         acc /= den
     return acc
+
+
+def _fold_complex(acc: np.ndarray, zeros: np.ndarray, poles: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``acc · Π(s − z) / Π(s − p)`` in place, for complex ``acc`` and points ``s`` (:func:`_fold`)."""
+    def factors(roots):
+        return [(1, lambda out, r=roots[:, j:j + 1]: np.subtract(s, r, out=out)) for j in range(roots.shape[1])]
+
+    return _fold(acc, np.empty_like(acc), np.empty_like(acc), factors(zeros), factors(poles))
 
 
 def _compact(roots: np.ndarray) -> np.ndarray:
@@ -384,21 +392,12 @@ def _magnitude_blocks(tf: Zpk, omega: np.ndarray):
             rows = r[a:a + step]
             acc, den, tmp, aux = buffers[:, :len(rows)]
             acc.fill(1.0)
-            pending = 0  # root degree of the poles multiplied into ``den`` since the last division
+
+            def factors(listed):
+                return [(f[0], lambda out, f=f: _factor(f, a, step, omega, w2, out, aux)) for f in listed]
+
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                for j in range(max(len(zero_factors), len(pole_factors))):
-                    if j < len(zero_factors):
-                        acc *= _factor(zero_factors[j], a, step, omega, w2, tmp, aux)
-                    if j < len(pole_factors):
-                        factor = _factor(pole_factors[j], a, step, omega, w2, tmp if pending else den, aux)
-                        if pending:
-                            den *= factor
-                        pending += pole_factors[j][0]
-                        if pending >= POLES_PER_DIVISION:
-                            acc /= den
-                            pending = 0
-                if pending:
-                    acc /= den
+                _fold(acc, den, tmp, factors(zero_factors), factors(pole_factors))
                 np.log10(acc, out=acc)
                 acc *= 10.0
                 acc += gain_db[rows, None]

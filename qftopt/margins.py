@@ -1,7 +1,8 @@
 """Gain and phase margins of the loop ``L`` for every member, from its exact zero/pole/gain form.
 
 Crossings are bracketed on a logarithmic grid spanning the roots of each member's ``L``
-(three decades beyond the smallest and largest root) and refined by bisection on ``log ω``:
+(three decades beyond the smallest and largest root) and refined inside their brackets on
+``log ω`` (the Illinois variant of regula falsi, which keeps the bracket):
 
 - gain crossover ``|L(jω)| = 1``: phase margin ``∠(−L(jω))`` in degrees, in (−180°, 180°];
 - phase crossover ``Im L(jω) = 0`` with ``Re L < 0``: gain margin ``−20·log10|L(jω)|`` dB
@@ -24,7 +25,10 @@ from .zpk import Zpk
 
 GRID_PPD = 100
 """Bracketing grid density (points per decade)."""
-BISECTIONS = 48
+REFINE_STEPS = 64
+"""At most this many Illinois steps per bracket (each at least halves it every third step)."""
+REFINE_XTOL = 1e-13
+"""A bracket is refined until it is this narrow in ``log10 ω`` (decades), or ``f`` is 0."""
 
 
 @dataclass
@@ -67,6 +71,13 @@ class _Rows:
         self.z, self.p = tf.zeros[rows], tf.poles[rows]
         self.z_absent, self.p_absent = np.isnan(self.z), np.isnan(self.p)
         self.z, self.p = np.nan_to_num(self.z), np.nan_to_num(self.p)
+
+    def take(self, rows: np.ndarray) -> "_Rows":
+        """The rows ``rows`` only."""
+        out = _Rows.__new__(_Rows)
+        out.k, out.z, out.p = self.k[rows], self.z[rows], self.p[rows]
+        out.z_absent, out.p_absent = self.z_absent[rows], self.p_absent[rows]
+        return out
 
     def __call__(self, s: np.ndarray) -> np.ndarray:
         """``L_row(s_row)`` for one point per row."""
@@ -117,7 +128,7 @@ def member_margins(tf: Zpk) -> tuple:
     rows, j = (np.concatenate(v) for v in zip(*gain))
     if len(rows):
         ev = _Rows(tf, rows)
-        w = _bisect(ev, logw[j], logw[j + 1], _squared_modulus_minus_one)
+        w = _refine(ev, logw[j], logw[j + 1], _squared_modulus_minus_one)
         val = ev(1j * 10.0 ** w)
         with np.errstate(all="ignore"):
             ok = np.abs(np.log(np.abs(val))) < 1e-6
@@ -125,7 +136,7 @@ def member_margins(tf: Zpk) -> tuple:
     rows, j = (np.concatenate(v) for v in zip(*phase))
     if len(rows):
         ev = _Rows(tf, rows)
-        w = _bisect(ev, logw[j], logw[j + 1], lambda v: v.imag)
+        w = _refine(ev, logw[j], logw[j + 1], lambda v: v.imag)
         val = ev(1j * 10.0 ** w)
         ok = np.isfinite(val) & (np.abs(val.imag) <= 1e-6 * np.abs(val)) & (val.real < 0)
         with np.errstate(divide="ignore"):
@@ -152,18 +163,41 @@ def _keep_nearest_zero(best: np.ndarray, where: np.ndarray, rows: np.ndarray, ma
     where[rows[better]] = omega[better]
 
 
-def _bisect(ev: _Rows, a: np.ndarray, b: np.ndarray, f) -> np.ndarray:
-    """Bisection on log10 ω of ``f(L)`` for each (row, bracket)."""
+def _refine(ev: _Rows, a: np.ndarray, b: np.ndarray, f) -> np.ndarray:
+    """The sign change of ``f(L)`` inside each (row, bracket) ``[a, b]`` of ``log10 ω``.
+
+    Illinois steps: the regula-falsi point of the bracket, with the value at an end that was
+    kept twice in a row halved, so that both ends move and the bracket shrinks superlinearly
+    for a smooth ``f``. A step whose point is not strictly inside (a flat or non-finite ``f``)
+    bisects instead. Rows stop when their bracket is :data:`REFINE_XTOL` wide or ``f`` is 0;
+    the result is the end with the smaller ``|f|``.
+    """
     a, b = a.copy(), b.copy()
-    fa = f(ev(1j * 10.0 ** a))
-    for _ in range(BISECTIONS):
-        m = 0.5 * (a + b)
-        fm = f(ev(1j * 10.0 ** m))
-        left = np.sign(fm) == np.sign(fa)
-        a = np.where(left, m, a)
-        fa = np.where(left, fm, fa)
-        b = np.where(left, b, m)
-    return 0.5 * (a + b)
+    fa, fb = f(ev(1j * 10.0 ** a)), f(ev(1j * 10.0 ** b))
+    kept = np.zeros(len(a), dtype=np.int8)  # +1: a was kept last step, −1: b was kept
+    active = np.flatnonzero((b - a > REFINE_XTOL) & (fa != 0) & (fb != 0))
+    for _ in range(REFINE_STEPS):
+        if not len(active):
+            break
+        aa, bb, ffa, ffb = a[active], b[active], fa[active], fb[active]
+        with np.errstate(all="ignore"):
+            m = aa - ffa * (bb - aa) / (ffb - ffa)
+        inside = np.isfinite(m) & (m > aa) & (m < bb)
+        m = np.where(inside, m, 0.5 * (aa + bb))
+        fm = f(ev.take(active)(1j * 10.0 ** m))
+        same_as_a = np.sign(fm) == np.sign(ffa)
+        # the end that stays: b if the new point replaces a, else a; halve it when kept twice
+        k = kept[active]
+        ffb = np.where(same_as_a & (k == -1), 0.5 * ffb, ffb)
+        ffa = np.where(~same_as_a & (k == 1), 0.5 * ffa, ffa)
+        a[active] = np.where(same_as_a, m, aa)
+        fa[active] = np.where(same_as_a, fm, ffa)
+        b[active] = np.where(same_as_a, bb, m)
+        fb[active] = np.where(same_as_a, ffb, fm)
+        kept[active] = np.where(same_as_a, -1, 1)
+        done = (b[active] - a[active] <= REFINE_XTOL) | (fm == 0)
+        active = active[~done]
+    return np.where(np.abs(fa) <= np.abs(fb), a, b)
 
 
 def loop_margins(tf: Zpk, loop_text: str, describe) -> MarginResult:

@@ -41,6 +41,11 @@ WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound
 ROWS_PER_FREQUENCY = 4
 """Members per frequency and spec that enter the NLP at once (the worst ones)."""
 
+NEAR_MISS_TOLERANCES = 10.0
+"""A quick check that misses by at most this many checker tolerances is a near miss: the
+re-solve that adds its critical points goes straight to the verdict (the spec's own checker
+settings), without another quick check first."""
+
 VIOLATION_DB = 1e-6
 """A sample with margin below −VIOLATION_DB (dB) is violated in the NLP."""
 
@@ -554,6 +559,8 @@ class _Run:
                 continue
             if self.solver.add_critical(report, 0.02) == 0 or self.solver.time_left() <= 0:
                 return x
+            if report.worst_margin_db >= -NEAR_MISS_TOLERANCES * report.tolerance_db:
+                settings, final = self.spec.check, True  # a near miss: the re-solve is judged by the verdict
             x_new, info = self.solver.local_solve(x, False)
             if not info["feasible"]:
                 x_new, info = self._best(False, x)

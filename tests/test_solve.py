@@ -63,6 +63,24 @@ def test_paper_json_content(paper_result):
     assert len(data["rounds"]) >= 1 and data["rounds"][-1]["verified"] is True
 
 
+def test_a_near_miss_goes_straight_to_the_verdict(paper_result):
+    # Every round judged by a quick check that missed by at most NEAR_MISS_TOLERANCES checker
+    # tolerances is followed by the spec's own checker settings (the full member count), and
+    # the run ends with a full, verified check. On the paper: quick -0.763 dB, quick -0.085 dB
+    # (a near miss), then the verdict (measured: 3 rounds; 4 with another quick check first).
+    from qftopt.synthesis import NEAR_MISS_TOLERANCES
+
+    rounds = paper_result.rounds
+    full = rounds[-1]["members_checked"]
+    tol = paper_result.report.tolerance_db
+    near = [i for i, e in enumerate(rounds[:-1])
+            if not e["verified"] and e["members_checked"] < full and e["worst_margin_db"] >= -NEAR_MISS_TOLERANCES * tol]
+    assert near, "the paper's rounds include a near miss"
+    for i in near:
+        assert rounds[i + 1]["members_checked"] == full
+    assert rounds[-1]["verified"] and full == paper_result.report.members_checked
+
+
 def test_pi_law_alone_is_infeasible():
     # The paper (Sec. III-A, V): a PI law alone cannot meet (11), (12) and (14) together.
     r = qftopt.solve(os.path.join(ROOT, "specs", "paper_pi_only.yaml"))

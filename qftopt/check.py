@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import time
+from concurrent.futures import wait as futures_wait
 from dataclasses import asdict, dataclass, field
 from typing import Any, Mapping
 
@@ -324,37 +325,43 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         # The loop margins do not depend on the rest of the check: a second thread computes
         # them for the sampled members meanwhile (numpy releases the GIL in its array loops).
         margin_job = _background().submit(_margins_of, spec, design, family)
-    ev = _Evaluator(spec, design)
-    grids = [item.omega.grid(settings.points_per_decade) for item in spec.specs]
-    grids = [np.union1d(g, item.omega.values) if item.omega.values is not None else g
-             for g, item in zip(grids, spec.specs)]
-    dense = _Dense(spec, ev, grids)
-    dense.add(family)
-    if settings.worst_case_search and spec.uncertain:
-        found = []
+    try:
+        ev = _Evaluator(spec, design)
+        grids = [item.omega.grid(settings.points_per_decade) for item in spec.specs]
+        grids = [np.union1d(g, item.omega.values) if item.omega.values is not None else g
+                 for g, item in zip(grids, spec.specs)]
+        dense = _Dense(spec, ev, grids)
+        dense.add(family)
+        if settings.worst_case_search and spec.uncertain:
+            found = []
+            for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
+                found.extend(_search(spec, ev, item, family, margin, hi, lo, omega))
+            if found:
+                extra = mem.concat(found)
+                dense.add(extra, offset=len(family))
+                family = mem.concat([family, extra])
+        describe = _describer(spec, family)
+        tfs = {name: zpk_concat(parts) for name, parts in dense.tfs.items()}
+        results = []
         for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
-            found.extend(_search(spec, ev, item, family, margin, hi, lo, omega))
-        if found:
-            extra = mem.concat(found)
-            dense.add(extra, offset=len(family))
-            family = mem.concat([family, extra])
-    describe = _describer(spec, family)
-    tfs = {name: zpk_concat(parts) for name, parts in dense.tfs.items()}
-    results = []
-    for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
-        results.append(_refine(ev, item, tfs[item.expr_name], margin, hi, lo, omega, describe,
-                               settings.tolerance_db))
-    closed_loops = {item.expr_name: item.expr for item in spec.specs}
-    stability = check_stability(spec, family, design, closed_loops, describe, tfs)
-    verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
-    for item, r in zip(spec.specs, results):
-        _design_frequency_margin(ev, item, tfs[item.expr_name], r, describe, settings.tolerance_db)
-    margins = None
-    if margin_job is not None:
-        # the search's members are judged apart and merged, so the result cannot depend on timing
-        margins = margin_job.result()
-        if len(family) > sampled:
-            margins = _merge_margins(margins, _margins_of(spec, design, family.take(np.arange(sampled, len(family)))))
+            results.append(_refine(ev, item, tfs[item.expr_name], margin, hi, lo, omega, describe,
+                                   settings.tolerance_db))
+        closed_loops = {item.expr_name: item.expr for item in spec.specs}
+        stability = check_stability(spec, family, design, closed_loops, describe, tfs)
+        verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
+        for item, r in zip(spec.specs, results):
+            _design_frequency_margin(ev, item, tfs[item.expr_name], r, describe, settings.tolerance_db)
+        margins = None
+        if margin_job is not None:
+            # the search's members are judged apart and merged, so the result cannot depend on timing
+            margins = margin_job.result()
+            if len(family) > sampled:
+                margins = _merge_margins(margins, _margins_of(spec, design, family.take(np.arange(sampled, len(family)))))
+    except BaseException:
+        if margin_job is not None:  # the check failed: its margins are not wanted, and must not
+            margin_job.cancel()     # run on (or warn) into the caller's next call
+            futures_wait([margin_job])
+        raise
     return CheckReport(
         design=design,
         verified=bool(verified),

@@ -152,6 +152,12 @@ def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
     return fig, data
 
 
+def _legend(ax, loc: str) -> None:
+    """A legend, if anything on ``ax`` is labelled (a design without that response has none)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc=loc)
+
+
 def steps(spec: Spec, figures: dict, title: str = ""):
     """Step responses, one column per design: reference step (with its prefilter) against the
     T_L and T_U steps, and the unit disturbance step (the paper's Figs. 7, 8).
@@ -178,7 +184,7 @@ def steps(spec: Spec, figures: dict, title: str = ""):
         ax.set_title(f"{name}: reference unit step", fontsize=10)
         ax.set_xlabel("time t (s)")
         ax.set_ylabel("position x_p (m per m of step)")
-        ax.legend(fontsize=8, loc="lower right")
+        _legend(ax, loc="lower right")
         ax = axes[1, j]
         if f.disturbance is not None:
             if len(f.family) <= 60:  # the oscillation of single members shows
@@ -195,7 +201,7 @@ def steps(spec: Spec, figures: dict, title: str = ""):
         ax.set_title(f"{name}: unit disturbance step", fontsize=10)
         ax.set_xlabel("time t (s)")
         ax.set_ylabel("position x_p (mm per N)")
-        ax.legend(fontsize=8, loc="upper right")
+        _legend(ax, loc="upper right")
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -299,10 +299,11 @@ class ZpkOps(Ops):
             return a
         only_b, only_a = _cancel(b.poles, a.poles)  # b's poles not in a; a's poles not in b
         den = np.concatenate([a.poles, only_b], axis=1)
-        num_a = a.k[:, None] * _polymul(_poly(a.zeros), _poly(only_b))
-        num_b = b.k[:, None] * _polymul(_poly(b.zeros), _poly(only_a))
-        width = max(num_a.shape[1], num_b.shape[1])
-        num = _pad_left(num_a, width) + _pad_left(num_b, width)
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow: roots_batched raises on it
+            num_a = a.k[:, None] * _polymul(_poly(a.zeros), _poly(only_b))
+            num_b = b.k[:, None] * _polymul(_poly(b.zeros), _poly(only_a))
+            width = max(num_a.shape[1], num_b.shape[1])
+            num = _pad_left(num_a, width) + _pad_left(num_b, width)
         lead, zeros = roots_batched(num)
         z, p = _cancel(zeros, den)
         return Zpk(lead, z, p)

@@ -143,3 +143,27 @@ def test_argument_count_resolves_lightly_damped_pairs_by_local_refinement(monkey
     monkeypatch.setattr(importlib.import_module("qftopt.stability"), "REFINE_LEVELS", 0)
     coarse = qftopt.check(RESONANT, {"Kc": 1.0})
     assert not coarse.stability.nyquist_agrees
+
+
+def test_a_failed_check_leaves_no_margin_work_running(paper_spec, monkeypatch):
+    # The loop margins run in a background thread beside the check; when the check raises,
+    # it waits for them, so nothing of a failed check runs on (or warns) into the next call.
+    import sys
+    import threading
+    import time
+
+    check_module = sys.modules["qftopt.check"]
+    finished = threading.Event()
+
+    def slow_margins(*args):
+        time.sleep(0.3)
+        finished.set()
+
+    def failing_add(self, family, offset=0):
+        raise qftopt.SpecError("T is not finite at 1 rad/s", "specs[0].expr")
+
+    monkeypatch.setattr(check_module, "_margins_of", slow_margins)
+    monkeypatch.setattr(check_module._Dense, "add", failing_add)
+    with pytest.raises(qftopt.SpecError):
+        qftopt.check(paper_spec, paper_spec.reference_designs["hand"])
+    assert finished.is_set()

@@ -203,6 +203,7 @@ def test_check_json_nested_folders_and_spec_protection(tmp_path, tiny, afile, ca
     assert _leftovers(tmp_path) == []
 
 
+@pytest.mark.filterwarnings("error::UserWarning")  # e.g. an empty legend on a view this spec lacks
 def test_solve_writes_json_plots_report_into_new_nested_folders(tmp_path, tiny, capsys):
     js, plots, rep = tmp_path / "a" / "b" / "r.json", tmp_path / "p" / "q" / "r", tmp_path / "h" / "i" / "r.html"
     code = main(["solve", tiny, "--quiet", "--json", str(js), "--plots", str(plots), "--report", str(rep)])
@@ -245,6 +246,7 @@ def test_solve_unwritable_outputs_exit_2(tmp_path, tiny, afile, capsys):
     assert _leftovers(tmp_path) == []
 
 
+@pytest.mark.filterwarnings("error::UserWarning")  # e.g. an empty legend on a view this spec lacks
 def test_plot_and_report_outputs(tmp_path, tiny, afile, capsys):
     out = tmp_path / "x" / "y"
     assert main(["plot", tiny, "--design", "start", "--out", str(out)]) in (0, 1)

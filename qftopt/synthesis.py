@@ -69,7 +69,8 @@ class SolveOptions:
         Samples with a margin below this (dB) at a start enter the NLP.
     round_random_members : int
         Random members per scenario of the quick checks between rounds (the final verdict
-        always uses the spec's ``check`` settings).
+        always uses the spec's ``check`` settings, and so does the round after a quick check
+        that missed by at most :data:`NEAR_MISS_TOLERANCES` checker tolerances).
     ipopt : dict
         Extra Ipopt options.
     progress : callable or None

@@ -310,3 +310,20 @@ def test_cli_plot_and_report_end_to_end(tmp_path):
     args = p.parse_args(["report", PAPER, "--design", "hand", "--design", "pi_only", "--out", str(tmp_path / "r.html")])
     assert args.func(args) == 1  # pi_only is not verified
     assert "pi_only" in (tmp_path / "r.html").read_text(encoding="utf-8")
+
+
+def test_batched_step_responses_equal_one_system_at_a_time():
+    # qftopt.timedomain.steps simulates STEP_BATCH systems as one block-diagonal system; each
+    # output must be that system's own step response (python-control, one at a time), for
+    # systems of different orders, with feedthrough, lightly damped, and over several batches.
+    rng = np.random.default_rng(3)
+    systems = [control.tf([2.0], [1.0]), control.tf([1.0, 3.0], [1.0, 2.0]),
+               control.tf([25.0], [1.0, 0.1, 25.0])]
+    systems += [control.tf([rng.uniform(1, 5)], np.poly(-rng.uniform(0.5, 8.0, size=k)))
+                for k in rng.integers(1, 5, size=2 * td.STEP_BATCH)]
+    t = np.linspace(0.0, 6.0, 1201)
+    batched = td.steps(systems, t)
+    assert batched.shape == (len(systems), len(t))
+    for sys, y in zip(systems, batched):
+        alone = td.step(sys, t)
+        assert np.max(np.abs(y - alone)) <= 1e-10 * np.max(np.abs(alone))

@@ -240,8 +240,15 @@ def raw_text(spec: Spec, st: ViewSettings) -> str:
 
 
 def verify_absolute_tracking(spec: Spec, design: dict, f: Prefilter, settings: ViewSettings | None = None):
-    """The checker's verdict on absolute tracking with prefilter ``f`` (a CheckReport)."""
+    """The checker's verdict on absolute tracking with prefilter ``f`` (a CheckReport).
+
+    Without loop margins: ``F`` is outside the loop, so they are the design's own (its check
+    reports them); recomputing them took 0.45 s of this check's 0.82 s of CPU time on the
+    paper (wall time 0.51 s → 0.37 s without).
+    """
+    import dataclasses
+
     from .check import check
 
     derived = with_prefilter_spec(spec, f, settings)
-    return check(derived, design)
+    return check(derived, design, dataclasses.replace(derived.check, loop_margins=False))

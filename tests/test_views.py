@@ -186,6 +186,7 @@ def test_paper_prefilter_fails_the_checker(paper_spec, hand):
     report = pf.verify_absolute_tracking(paper_spec, hand, pf.paper_prefilter())
     low = next(s for s in report.specs if s.name == "tracking_lower")
     assert not report.verified and low.worst_margin_db < -0.5 and 2 < low.omega < 4
+    assert report.margins is None  # F is outside the loop: the design's own check has its margins
 
 
 # ----------------------------------------------------------------------------- time domain

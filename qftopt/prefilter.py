@@ -18,7 +18,7 @@ extra specs ``F·T ≤ T_U`` and ``F·T ≥ T_L`` over the tracking range.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize
@@ -246,9 +246,7 @@ def verify_absolute_tracking(spec: Spec, design: dict, f: Prefilter, settings: V
     reports them); recomputing them took 0.45 s of this check's 0.82 s of CPU time on the
     paper (wall time 0.51 s → 0.37 s without).
     """
-    import dataclasses
-
     from .check import check
 
     derived = with_prefilter_spec(spec, f, settings)
-    return check(derived, design, dataclasses.replace(derived.check, loop_margins=False))
+    return check(derived, design, replace(derived.check, loop_margins=False))

@@ -956,7 +956,7 @@ def _convert_interop(data: Mapping) -> Mapping:
                                                   for it in specs))
     if not hit:
         return data
-    from .interop import tf_to_expr
+    from .tf_text import tf_to_expr
 
     out = dict(data)
     if isinstance(blocks, Mapping):

@@ -10,7 +10,8 @@ import pytest
 import qftopt
 from qftopt import SpecError, members
 from qftopt import expr as ex
-from qftopt.interop import closed_loops, controller_tf, tf_to_expr
+from qftopt.interop import closed_loops, controller_tf
+from qftopt.tf_text import tf_to_expr
 from qftopt.response import frequency_response
 from qftopt.structures import expand_controllers
 

@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import qftopt  # noqa: E402
 
-check_mod = importlib.import_module("qftopt.check")
+check_mod = importlib.import_module("qftopt.verify.check")
 
 PHASES = {"dense grid": ("_Dense", "add"), "worst-case search": (None, "_search"),
           "refinement": (None, "_refine"), "stability": (None, "check_stability"),

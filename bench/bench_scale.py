@@ -41,7 +41,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from qftopt.progress import enabled, progress, status  # noqa: E402
+from qftopt.common.progress import enabled, progress, status  # noqa: E402
 
 PAPER = os.path.join(ROOT, "specs", "paper.yaml")
 BOX = os.path.join(ROOT, "specs", "paper_table_box.yaml")
@@ -97,7 +97,7 @@ def _maxrss_mb() -> float:
 def child(name: str, what: str, repeat: int, max_seconds: float) -> dict:
     """Run one case in this process; return its measurements."""
     import qftopt
-    from qftopt import members as mem
+    from qftopt.spec import members as mem
 
     spec = build_spec(name)
     design_members = len(mem.design_members(spec))

@@ -26,8 +26,8 @@ from scipy.optimize import minimize
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import qftopt  # noqa: E402
-from qftopt.response import db, frequency_response  # noqa: E402
-from qftopt.synthesis import SolveOptions, _Run, _Solver  # noqa: E402
+from qftopt.evaluate.response import db, frequency_response  # noqa: E402
+from qftopt.synthesis.rounds import SolveOptions, _Run, _Solver  # noqa: E402
 
 
 def _slsqp_constraints(solver: _Solver):

@@ -165,7 +165,7 @@ def main(argv=None) -> int:
             write_table(args.out, table(json.load(fh)))
         return 0
     names = args.specs or sorted(f.removesuffix(".yaml") for f in os.listdir(FOLDER) if f.endswith(".yaml"))
-    from qftopt.progress import enabled, progress, status
+    from qftopt.common.progress import enabled, progress, status
 
     rows = []
     jobs = [(name, mode) for name in names for mode in args.modes]

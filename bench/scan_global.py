@@ -6,7 +6,7 @@ Usage::
 
 Method
 ------
-1. ``qftopt.solve`` (through :class:`qftopt.synthesis._Run`) gives the optimum Kp* and the final
+1. ``qftopt.solve`` (through :class:`qftopt.synthesis.rounds._Run`) gives the optimum Kp* and the final
    sample set (members × frequencies per spec) of its exchange rounds.
 2. The sampled problem is a *relaxation* of the continuous one (it has fewer constraints), so a
    design that is infeasible on the samples is infeasible on the continuous family too. If no
@@ -19,7 +19,7 @@ Method
 3. Every closed-loop expression of the paper structure is a Möbius (linear-fractional) function
    of Kp at each sample: f(Kp) = (a·Kp + b)/(c·Kp + 1). For each triple (Ki, K_PL, tau_HP) the
    script evaluates every spec expression with a numpy copy of the NLP's own expression split
-   (the plant data of each sample from :class:`qftopt.nlp.SampleSet`) at three Kp values, fits
+   (the plant data of each sample from :class:`qftopt.synthesis.nlp.SampleSet`) at three Kp values, fits
    (a, b, c) per sample, validates the fit at two more Kp values (the largest error is printed),
    and then evaluates |f|² on the whole Kp grid as ratios of quadratics in Kp (matrix
    products), so no monotonicity in Kp is assumed.
@@ -43,9 +43,9 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import qftopt  # noqa: E402
-from qftopt import expr as ex  # noqa: E402
-from qftopt import synthesis as sy  # noqa: E402
-from qftopt.spec import load_spec  # noqa: E402
+from qftopt.expressions import expr as ex  # noqa: E402
+from qftopt.synthesis import rounds as sy  # noqa: E402
+from qftopt.spec.format import load_spec  # noqa: E402
 
 TOL_DB = 1e-4
 """A sample counts as met when its margin is at least −TOL_DB (dB): the solver's feasibility test."""

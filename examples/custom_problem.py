@@ -13,8 +13,8 @@ Run: python examples/custom_problem.py
 import control
 
 import qftopt
-from qftopt.interop import closed_loops, controller_tf
-from qftopt.text import format_solve
+from qftopt.evaluate.interop import closed_loops, controller_tf
+from qftopt.views.text import format_solve
 
 SPEC = {
     "name": "dc-motor-position-lead",

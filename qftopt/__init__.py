@@ -12,15 +12,18 @@ The pipeline (each stage a function of the one before; no global state)::
                                                        v
                                             CheckReport (table, JSON)
 
-Modules: :mod:`~qftopt.spec` (format and validation), :mod:`~qftopt.expr` (expression
-language), :mod:`~qftopt.members` (the family), :mod:`~qftopt.response` (numpy evaluation),
-:mod:`~qftopt.zpk` (exact poles), :mod:`~qftopt.stability`, :mod:`~qftopt.check` (the
-verdict), :mod:`~qftopt.cli`.
+The packages are the stages, each importing only the ones before it:
+:mod:`~qftopt.common` (threads, progress, output), :mod:`~qftopt.expressions` (the expression
+language, exact zero/pole/gain), :mod:`~qftopt.spec` (format, structures, the family),
+:mod:`~qftopt.evaluate` (responses), :mod:`~qftopt.verify` (the checker),
+:mod:`~qftopt.synthesis` (CasADi NLP, Ipopt, rounds), :mod:`~qftopt.views` (bounds,
+prefilter, time domain, plots, text), :mod:`~qftopt.models` and :mod:`~qftopt.simulate` (the
+nonlinear servo), :mod:`~qftopt.report`, :mod:`~qftopt.cli`.
 """
 
-from .check import CheckReport, check
-from .errors import QftoptError, SolverError, SpecError
-from .spec import Spec, load_spec
+from qftopt.verify.check import CheckReport, check
+from qftopt.errors import QftoptError, SolverError, SpecError
+from qftopt.spec.format import Spec, load_spec
 
 __all__ = ["CheckReport", "QftoptError", "SolverError", "Spec", "SpecError", "check", "load_spec", "solve"]
 __version__ = "0.1.0"
@@ -29,8 +32,8 @@ __version__ = "0.1.0"
 def solve(spec, **options):
     """Find the minimum-objective design and have the checker judge it.
 
-    See :func:`qftopt.synthesis.solve` for the options.
+    See :func:`qftopt.synthesis.rounds.solve` for the options.
     """
-    from .synthesis import solve as _solve
+    from qftopt.synthesis.rounds import solve as _solve
 
     return _solve(spec, **options)

@@ -8,7 +8,7 @@ files. All numbers carry their unit.
 Each figure is drawn once per format (:func:`render_figures`): the page embeds the very PNG
 bytes the files hold. The independent pieces of work (the designs' analyses, the figures,
 the nonlinear simulations) are spread over forked worker processes, one per core
-(:func:`qftopt.simulate.fork_map`; serial where ``fork`` is unavailable or with
+(:func:`qftopt.simulate.run.fork_map`; serial where ``fork`` is unavailable or with
 ``QFTOPT_WORKERS=1``); the results are the same as the serial ones.
 """
 
@@ -21,16 +21,16 @@ from functools import partial
 
 import numpy as np
 
-from . import members as mem
-from . import plot
-from . import prefilter as pf
-from .bounds import compute_bounds
-from .check import check
-from .output import check_output_path, write_text
-from .spec import Spec, load_spec
-from .text import format_design, format_member
-from .timedomain import step_figures
-from .views import ViewSettings, resolve
+from qftopt.spec import members as mem
+from qftopt.views import plot
+from qftopt.views import prefilter as pf
+from qftopt.views.bounds import compute_bounds
+from qftopt.verify.check import check
+from qftopt.common.output import check_output_path, write_text
+from qftopt.spec.format import Spec, load_spec
+from qftopt.views.text import format_design, format_member
+from qftopt.views.timedomain import step_figures
+from qftopt.views.settings import ViewSettings, resolve
 
 
 def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, report=None,
@@ -59,7 +59,7 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
     f = None
     if "tracking" in st.nodes and "reference" in st.nodes:
         data = pf.tracking_data(spec, design, st)
-        from .simulate import parent_blas
+        from qftopt.simulate.run import parent_blas
 
         with parent_blas():  # in a worker process: the fit as the serial path does it
             f = pf.fit_prefilter(spec, design, st, data=data)
@@ -83,9 +83,9 @@ def analyze_all(spec: Spec, designs: dict, reports: dict | None = None, bounds: 
                 quiet: bool = False, workers: int | None = None, settings: ViewSettings | None = None) -> dict:
     """:func:`analyze` for every design (name → tunable values), with progress on stderr when
     it is a terminal. The designs are analyzed in forked worker processes
-    (:func:`qftopt.simulate.fork_map`, ``workers`` of them, default one per core)."""
-    from .progress import progress, status
-    from .simulate import fork_map
+    (:func:`qftopt.simulate.run.fork_map`, ``workers`` of them, default one per core)."""
+    from qftopt.common.progress import progress, status
+    from qftopt.simulate.run import fork_map
 
     reports = reports or {}
     items = list(designs.items())
@@ -150,7 +150,7 @@ def render_figures(spec, analyses: dict, settings: ViewSettings | None = None, f
                    workers: int | None = None) -> dict:
     """Every figure of :func:`figure_makers` drawn once per format: file stem → format → bytes
     (the figures in forked worker processes, longest first)."""
-    from .simulate import fork_map
+    from qftopt.simulate.run import fork_map
 
     makers = figure_makers(spec, analyses, settings)
     order = _by_cost(makers)
@@ -169,12 +169,12 @@ def render_outputs(spec, designs: dict, analyses: dict, settings: ViewSettings |
     -------
     dict
         ``figures`` (file stem → format → bytes, as :func:`render_figures`), ``simulation``
-        (name → :func:`qftopt.simulate.simulate_design` result, or ``False`` when there is
+        (name → :func:`qftopt.simulate.run.simulate_design` result, or ``False`` when there is
         none) and ``simulation_images`` (name → PNG bytes).
     """
-    from .progress import progress
-    from .simulate import fork_map, simulate_design, simulation_png
-    from .simulation_spec import parse_simulation
+    from qftopt.common.progress import progress
+    from qftopt.simulate.run import fork_map, simulate_design, simulation_png
+    from qftopt.simulate.section import parse_simulation
 
     spec = load_spec(spec)
     makers = figure_makers(spec, analyses, settings)
@@ -272,7 +272,7 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
            settings: ViewSettings | None = None) -> str:
     """The HTML page for precomputed analyses (name → :func:`analyze` result).
 
-    ``simulation``: results of :func:`qftopt.simulate.simulate_designs` (name → result); if
+    ``simulation``: results of :func:`qftopt.simulate.run.simulate_designs` (name → result); if
     given, the page gains the nonlinear-simulation section. ``figures``: the figures already
     drawn (file stem → format → bytes, :func:`render_figures`; their PNG is embedded), else
     they are drawn here; ``simulation_images``: the simulation figures' PNG by design."""
@@ -338,7 +338,7 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
     h.append("<h2>Step responses</h2>")
     h.append(_img(figures["steps"]["png"]))
     if simulation:
-        from .simulate import html_section
+        from qftopt.simulate.run import html_section
 
         h.append(html_section(spec, simulation, simulation_images))
     h.append("<p><small>Generated by qftopt. Margins in dB, positive = met; checker tolerance "
@@ -414,8 +414,8 @@ def simulation_results(spec: Spec, designs: dict, analyses: dict | None = None, 
     """Nonlinear simulations of the designs for the report, or ``None`` when the spec has no
     ``simulation:`` section or it says ``report: false``. The prefilter of each design is the
     one :func:`analyze` fitted (when the section uses ``prefilter: fitted``), so nothing is refitted."""
-    from .simulation_spec import parse_simulation
-    from .simulate import simulate_designs
+    from qftopt.simulate.section import parse_simulation
+    from qftopt.simulate.run import simulate_designs
 
     sim = parse_simulation(spec)
     if sim is None or not sim.report:
@@ -445,7 +445,7 @@ def write_report(spec, designs: dict, path: str, optimum_name: str | None = None
     simulation : None, bool or dict, optional
         The nonlinear-simulation section: ``None`` (default) adds it when the spec has a
         ``simulation:`` section (unless it says ``report: false``); ``False`` skips it;
-        a dict is used as precomputed :func:`qftopt.simulate.simulate_designs` results.
+        a dict is used as precomputed :func:`qftopt.simulate.run.simulate_designs` results.
     figures, simulation_images : dict, optional
         Figures already drawn (:func:`render_outputs`): embedded as they are; else they are
         drawn (in forked worker processes, as are the simulations).

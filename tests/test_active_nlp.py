@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import qftopt
-from qftopt.active_nlp import ActiveNLP
-from qftopt.synthesis import SolveOptions, _select, _Solver
+from qftopt.synthesis.active_nlp import ActiveNLP
+from qftopt.synthesis.rounds import SolveOptions, _select, _Solver
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import qftopt
-from qftopt.spec import CheckSettings
+from qftopt.spec.format import CheckSettings
 
 
 def margins(report):
@@ -141,7 +141,7 @@ def test_argument_count_resolves_lightly_damped_pairs_by_local_refinement(monkey
     assert r.stability.unstable_count == r.members_checked // 2  # exactly the negative-damping half
     assert r.stability.nyquist_agrees and not r.stability.disagreements
     # Without subdividing the coarse steps the sweep miscounts: the refinement is what resolves it.
-    monkeypatch.setattr(importlib.import_module("qftopt.stability"), "REFINE_LEVELS", 0)
+    monkeypatch.setattr(importlib.import_module("qftopt.verify.stability"), "REFINE_LEVELS", 0)
     coarse = qftopt.check(RESONANT, {"Kc": 1.0})
     assert not coarse.stability.nyquist_agrees
 
@@ -154,7 +154,7 @@ def test_a_failed_check_leaves_no_margin_work_running(paper_spec, monkeypatch):
     import sys
     import threading
 
-    check_module = sys.modules["qftopt.check"]
+    check_module = sys.modules["qftopt.verify.check"]
     started, finished = threading.Event(), threading.Event()
 
     def slow_margins(*args):

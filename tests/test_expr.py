@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from qftopt import expr as ex
+from qftopt.expressions import expr as ex
 from qftopt.errors import SpecError
-from qftopt.zpk import ZpkOps, s_variable
+from qftopt.expressions.zpk import ZpkOps, s_variable
 
 
 def ev(text, **env):

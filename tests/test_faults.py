@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import qftopt
-from qftopt.synthesis import SolveOptions, _Solver, canonical_order
+from qftopt.synthesis.rounds import SolveOptions, _Solver, canonical_order
 from test_solve import SMALL, _without_timings as _json_without_timings
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -122,7 +122,7 @@ def test_a_start_ipopt_declares_infeasible_is_not_re_solved(monkeypatch, paper_s
     # the paper's multi-start on its final samples spent 10 re-solves, 3.4 s, bench/bench_solve.py).
     import importlib
 
-    synthesis = importlib.import_module("qftopt.synthesis")
+    synthesis = importlib.import_module("qftopt.synthesis.rounds")
     original = synthesis.ActiveNLP.solve
     calls = []
 

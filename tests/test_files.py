@@ -16,7 +16,7 @@ import textwrap
 import pytest
 
 from conftest import PAPER
-from qftopt import output
+from qftopt.common import output
 from qftopt.cli import main
 from qftopt.errors import OutputError
 
@@ -88,7 +88,7 @@ def _leftovers(folder):
     return [n for n in os.listdir(folder) if n.endswith(".tmp") or n.startswith(".")]
 
 
-# ---------------------------------------------------------------- qftopt.output.write_text
+# ---------------------------------------------------------------- qftopt.common.output.write_text
 
 
 def test_write_text_creates_nested_folders_with_umask_mode(tmp_path):

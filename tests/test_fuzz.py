@@ -31,9 +31,9 @@ from hypothesis.control import currently_in_test_context
 from hypothesis import strategies as st
 
 import qftopt
-from qftopt.check import CheckReport
+from qftopt.verify.check import CheckReport
 from qftopt.errors import SpecError
-from qftopt.spec import CheckSettings
+from qftopt.spec.format import CheckSettings
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAPER = os.path.join(ROOT, "specs", "paper.yaml")

@@ -28,9 +28,9 @@ import pytest
 import yaml
 
 import qftopt
-from qftopt import expr as ex
-from qftopt import members
-from qftopt.response import bound_response, db, frequency_response
+from qftopt.expressions import expr as ex
+from qftopt.spec import members
+from qftopt.evaluate.response import bound_response, db, frequency_response
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EX1 = os.path.join(ROOT, "specs", "literature", "qft-toolbox-ex1.yaml")
@@ -212,7 +212,7 @@ def test_dc_motor_published_prefilter_misses_the_lower_tracking_bound():
 
 def _pc_margins(spec, design, member):
     import control
-    from qftopt.interop import closed_loops
+    from qftopt.evaluate.interop import closed_loops
 
     member = {k: v for k, v in member.items() if k != "origin"}
     (_, sys), = closed_loops(spec, design, "L", [member])

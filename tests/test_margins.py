@@ -1,11 +1,11 @@
-"""Loop margins from the exact forms (qftopt.margins) against closed-form values and python-control."""
+"""Loop margins from the exact forms (qftopt.verify.margins) against closed-form values and python-control."""
 
 import control
 import numpy as np
 import pytest
 
-from qftopt import margins
-from qftopt.zpk import Zpk
+from qftopt.verify import margins
+from qftopt.expressions.zpk import Zpk
 
 
 def _batch(ks, zeros, poles) -> Zpk:

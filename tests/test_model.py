@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from qftopt import expr as ex
-from qftopt import members
-from qftopt.response import frequency_response, transfer_functions
+from qftopt.expressions import expr as ex
+from qftopt.spec import members
+from qftopt.evaluate.response import frequency_response, transfer_functions
 
 
 def test_design_members_are_vertices_times_scenarios_plus_nominal(paper_spec):

@@ -1,6 +1,6 @@
 """The views' speed-ups keep their results: every figure drawn once (the report embeds the very
 PNG bytes of the files), and the analyses, figures and nonlinear simulations in forked worker
-processes (:func:`qftopt.simulate.fork_map`) give what the serial path gives, bit for bit.
+processes (:func:`qftopt.simulate.run.fork_map`) give what the serial path gives, bit for bit.
 """
 
 import base64
@@ -12,7 +12,7 @@ import pytest
 
 import qftopt
 from qftopt import report as rp
-from qftopt import simulate as sm
+from qftopt.simulate import run as sm
 from qftopt.cli import main
 
 from test_files import TINY

@@ -16,8 +16,8 @@ import pytest
 
 import qftopt
 
-check_mod = importlib.import_module("qftopt.check")
-stability_mod = importlib.import_module("qftopt.stability")
+check_mod = importlib.import_module("qftopt.verify.check")
+stability_mod = importlib.import_module("qftopt.verify.stability")
 
 UNCHUNKED = 10**12
 
@@ -75,8 +75,8 @@ def test_chunked_check_equals_unchunked(monkeypatch, paper_spec, small_settings,
     shapes = _spy(monkeypatch)
     chunked = qftopt.check(paper_spec, d, small_settings)
     assert _comparable(chunked) == _comparable(whole)  # bit-for-bit, not approximately
-    dense = [s for m, s in shapes if m == "qftopt.check" and s[1] == 201]
-    sweep = [s for m, s in shapes if m == "qftopt.stability"]
+    dense = [s for m, s in shapes if m == "qftopt.verify.check" and s[1] == 201]
+    sweep = [s for m, s in shapes if m == "qftopt.verify.stability"]
     assert dense and sweep
     assert max(s[0] for s in dense) == 4  # the chunks were really used
     assert all(s[0] * s[1] <= 1000 or s[0] == 1 for _, s in shapes)
@@ -116,7 +116,7 @@ def test_ten_thousand_frequency_check_runs_in_chunks(monkeypatch, paper_spec):
     assert r.grid_points == 10_001 + 10_001 + 5_001
     assert r.members_checked == 33 + 2 * 5
     assert all(s[0] * s[1] <= 100_000 or s[0] == 1 for _, s in shapes)
-    assert max(s[1] for m, s in shapes if m == "qftopt.check") == 10_001
+    assert max(s[1] for m, s in shapes if m == "qftopt.verify.check") == 10_001
     # the same worst margins as the 200-points/decade check of the full family in test_check
     # ((11) +0.34 dB, spread +0.06 dB), within 0.01 dB
     m = {s.name: s.worst_margin_db for s in r.specs}
@@ -129,11 +129,11 @@ def test_blockwise_extremes_equal_the_full_array(monkeypatch, paper_spec):
     # magnitude_extremes reduces block by block (members grouped by root pattern, blocks of
     # BLOCK_ELEMENTS): the values and members must be those of argmax/argmin over the full array,
     # ties (repeated members) going to the lowest index.
-    from qftopt import members as mem
-    from qftopt.response import transfer_functions
-    from qftopt.zpk import magnitude_db, magnitude_extremes
+    from qftopt.spec import members as mem
+    from qftopt.evaluate.response import transfer_functions
+    from qftopt.expressions.zpk import magnitude_db, magnitude_extremes
 
-    zpk_mod = importlib.import_module("qftopt.zpk")
+    zpk_mod = importlib.import_module("qftopt.expressions.zpk")
     monkeypatch.setattr(zpk_mod, "BLOCK_ELEMENTS", 700)  # 3 members per block on 201 points
     base = mem.concat([mem.design_members(paper_spec), mem.random_members(paper_spec, 20, 1)])
     family = mem.concat([base, base.take(np.arange(5))])  # exact ties with members 0..4

@@ -1,4 +1,4 @@
-"""Tests of the ``simulation:`` section, :mod:`qftopt.simulate`, the ``simulate`` CLI and the
+"""Tests of the ``simulation:`` section, :mod:`qftopt.simulate.run`, the ``simulate`` CLI and the
 report section (docs/simulation.md).
 
 Most tests use the paper's prefilter (16) (``prefilter: paper``) so that no prefilter is
@@ -15,13 +15,13 @@ import pytest
 import yaml
 
 import qftopt
-from qftopt import cli_simulate
-from qftopt import members as mem
+from qftopt.cli import simulate as cli_simulate
+from qftopt.spec import members as mem
 from qftopt import report as rp
-from qftopt import simulate as sm
+from qftopt.simulate import run as sm
 from qftopt.errors import OutputError, SpecError
-from qftopt.simulation_spec import parse_simulation
-from qftopt.timedomain import step_figures
+from qftopt.simulate.section import parse_simulation
+from qftopt.views.timedomain import step_figures
 
 
 def _spec(raw, **section):

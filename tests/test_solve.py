@@ -7,7 +7,7 @@ import os
 import pytest
 
 import qftopt
-from qftopt.output import to_json_text
+from qftopt.common.output import to_json_text
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -68,7 +68,7 @@ def test_a_near_miss_goes_straight_to_the_verdict(paper_result):
     # tolerances is followed by the spec's own checker settings (the full member count), and
     # the run ends with a full, verified check. On the paper: quick -0.763 dB, quick -0.085 dB
     # (a near miss), then the verdict (measured: 3 rounds; 4 with another quick check first).
-    from qftopt.synthesis import NEAR_MISS_TOLERANCES
+    from qftopt.synthesis.rounds import NEAR_MISS_TOLERANCES
 
     rounds = paper_result.rounds
     full = rounds[-1]["members_checked"]
@@ -144,7 +144,7 @@ def test_unknown_solve_option_is_a_spec_error():
 
 def test_blas_runs_single_threaded_inside_solve_and_is_restored(paper_spec):
     # qftopt parallelizes by processes; OpenBLAS threads would only compete with the worker
-    # (measured: median solve 2.77 s with one thread vs 3.61 s with two, qftopt/threads.py).
+    # (measured: median solve 2.77 s with one thread vs 3.61 s with two, qftopt/common/threads.py).
     threadpoolctl = pytest.importorskip("threadpoolctl")
 
     def blas_threads():

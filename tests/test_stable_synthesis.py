@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import qftopt
-from qftopt import members as mem
+from qftopt.spec import members as mem
 from qftopt.cli import main
-from qftopt.nlp import Scaling
-from qftopt.nlp_stability import StabilityModel, StabilitySet, lienard_chipart, shifted
-from qftopt.spec import load_spec
+from qftopt.synthesis.nlp import Scaling
+from qftopt.synthesis.nlp_stability import StabilityModel, StabilitySet, lienard_chipart, shifted
+from qftopt.spec.format import load_spec
 
 
 def _lc(n: int) -> ca.Function:
@@ -165,7 +165,7 @@ def test_stability_rows_match_the_checker_on_the_paper(paper_spec, paper_reports
     for name, d in paper_spec.reference_designs.items():
         x = sc.to_x(d)
         sset = StabilitySet(model, fam, x, 0.0, [])
-        report = qftopt.check(paper_spec, d, qftopt.spec.CheckSettings(random_members=0, worst_case_search=False,
+        report = qftopt.check(paper_spec, d, qftopt.spec.format.CheckSettings(random_members=0, worst_case_search=False,
                                                                         loop_margins=False))
         assert sset.degree(x) == pytest.approx(-report.stability.max_real_pole, rel=1e-9)
 
@@ -206,7 +206,7 @@ def test_a_design_stopped_by_the_round_limit_says_what_fails_and_why():
 def test_members_the_checker_finds_unstable_enter_the_samples():
     # K k/(s(s+1)(s+2)) with k in [1, 3] at K = 2.5: unstable exactly for k > 6/2.5 = 2.4 (Routh).
     # The checker's random members with k in (2.4, 3) are unstable; the exchange adds them.
-    from qftopt.synthesis import SolveOptions, _Solver
+    from qftopt.synthesis.rounds import SolveOptions, _Solver
 
     raw = _gain_spec(objective="K")
     raw["parameters"] = {"k": {"min": 1, "max": 3}}

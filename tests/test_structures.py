@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 import qftopt
-from qftopt import SpecError, members
-from qftopt import expr as ex
-from qftopt.interop import closed_loops, controller_tf
-from qftopt.tf_text import tf_to_expr
-from qftopt.response import frequency_response
-from qftopt.structures import expand_controllers
+from qftopt import SpecError
+from qftopt.spec import members
+from qftopt.expressions import expr as ex
+from qftopt.evaluate.interop import closed_loops, controller_tf
+from qftopt.spec.tf_text import tf_to_expr
+from qftopt.evaluate.response import frequency_response
+from qftopt.spec.structures import expand_controllers
 
 BASE = {
     "parameters": {"k": {"min": 1, "max": 4}, "a": {"min": 2, "max": 6, "unit": "rad/s"}},
@@ -196,7 +197,7 @@ def test_a_design_passing_only_at_the_design_frequencies_is_shown_as_such():
     assert not r.verified and not s.met and 0.3 < s.omega < 30
     assert s.design_frequencies == [0.01, 100, 1000]
     assert "between the design frequencies 0.01 and 100 rad/s" in r.verdict_summary
-    from qftopt.text import format_report
+    from qftopt.views.text import format_report
     text = format_report(spec, r)
     assert "passes at the design frequencies but NOT on the dense range" in text
     d = r.to_dict()
@@ -280,7 +281,7 @@ def test_margins_merged_from_two_parts_equal_one_pass_over_all(paper_reports, pa
     # (up to the bisection's resolution: each part brackets on its own grid).
     import importlib
 
-    check_mod = importlib.import_module("qftopt.check")
+    check_mod = importlib.import_module("qftopt.verify.check")
     design = paper_spec.validate_design(paper_spec.reference_designs["pi_only"])
     family = members.concat([members.design_members(paper_spec), members.random_members(paper_spec, 300, 3)])
     half = len(family) // 2

@@ -17,16 +17,16 @@ import numpy as np
 import pytest
 
 import qftopt
-from qftopt import bounds as bd
-from qftopt import members as mem
-from qftopt import plot
-from qftopt import prefilter as pf
+from qftopt.views import bounds as bd
+from qftopt.spec import members as mem
+from qftopt.views import plot
+from qftopt.views import prefilter as pf
 from qftopt import report as rp
-from qftopt import timedomain as td
-from qftopt.cli_views import add_subcommands
+from qftopt.views import timedomain as td
+from qftopt.cli.views import add_subcommands
 from qftopt.errors import OutputError, SpecError
-from qftopt.response import db, frequency_response
-from qftopt.views import ViewSettings, evaluate_with, nominal_loop, resolve
+from qftopt.evaluate.response import db, frequency_response
+from qftopt.views.settings import ViewSettings, evaluate_with, nominal_loop, resolve
 
 
 @pytest.fixture(scope="module")
@@ -94,11 +94,11 @@ def test_bounds_agree_with_brute_force_on_a_grid_of_loops(paper_spec, hand, boun
                               {st.controller: (L0 / pe)[None, :]})["f"]
             fdb = db(f)
             if item.kind == "upper":
-                bound = db(qftopt.response.bound_response(paper_spec, item.bound, w))[0]
+                bound = db(qftopt.evaluate.response.bound_response(paper_spec, item.bound, w))[0]
                 ok &= fdb.max(axis=0) <= bound
             else:
-                allowed = db(qftopt.response.bound_response(paper_spec, item.upper, w) /
-                             qftopt.response.bound_response(paper_spec, item.lower, w))[0]
+                allowed = db(qftopt.evaluate.response.bound_response(paper_spec, item.upper, w) /
+                             qftopt.evaluate.response.bound_response(paper_spec, item.lower, w))[0]
                 ok &= fdb.max(axis=0) - fdb.min(axis=0) <= allowed
         dist = np.array([bounds_hand.intersection[j].distance_db(np.array([m]))[int(p + 360), 0] for p, m in zip(ph, mg)])
         clear = np.abs(dist) > 1e-6
@@ -119,7 +119,7 @@ def test_hand_loop_is_allowed_at_every_design_frequency_as_the_checker_says(
     for k, item in enumerate(paper_spec.specs):
         f = db(direct[item.name])
         if item.kind == "upper":
-            expect = db(qftopt.response.bound_response(paper_spec, item.bound, bounds_hand.omega)) - f.max(axis=0)
+            expect = db(qftopt.evaluate.response.bound_response(paper_spec, item.bound, bounds_hand.omega)) - f.max(axis=0)
         else:
             expect = bounds_hand.template.level[k] - (f.max(axis=0) - f.min(axis=0))
         inside = ~np.isnan(lm[item.name])
@@ -241,7 +241,7 @@ def test_plots_write_png_and_svg_with_checked_data(paper_spec, hand, analyses, t
     fig, fam = plot.families(paper_spec, hand, mem.design_members(paper_spec), a["prefilter"])
     rs = fam["robust_stability"]
     assert np.all(rs["max_db"] <= rs["bound_db"])  # hand meets (11)
-    assert np.all(fam["absolute_tracking"]["max_db"] <= db(qftopt.response.bound_response(
+    assert np.all(fam["absolute_tracking"]["max_db"] <= db(qftopt.evaluate.response.bound_response(
         paper_spec, paper_spec.specs[2].upper, fam["absolute_tracking"]["omega"])) + 1e-9)
     paths += plot.save(fig, str(tmp_path / "f"))
     paths += plot.save(plot.steps(paper_spec, {n: x["steps"] for n, x in analyses.items()}), str(tmp_path / "s"))
@@ -314,7 +314,7 @@ def test_cli_plot_and_report_end_to_end(tmp_path):
 
 
 def test_batched_step_responses_equal_one_system_at_a_time():
-    # qftopt.timedomain.steps simulates STEP_BATCH systems as one block-diagonal system; each
+    # qftopt.views.timedomain.steps simulates STEP_BATCH systems as one block-diagonal system; each
     # output must be that system's own step response (python-control, one at a time), for
     # systems of different orders, with feedthrough, lightly damped, and over several batches.
     rng = np.random.default_rng(3)

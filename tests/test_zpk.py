@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from qftopt.zpk import Zpk, _magnitude_factors, magnitude_db, magnitude_extremes
+from qftopt.expressions.zpk import Zpk, _magnitude_factors, magnitude_db, magnitude_extremes
 
 OMEGA = np.logspace(-2, 5, 1401)
 RNG = np.random.default_rng(20261212)

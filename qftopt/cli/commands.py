@@ -1,0 +1,182 @@
+"""Command-line interface: a thin layer over the public API.
+
+Exit codes: 0 verified, 1 not verified (or infeasible), 2 bad input or unwritable output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from qftopt.errors import OutputError, QftoptError, SpecError
+
+EXIT_VERIFIED, EXIT_NOT_VERIFIED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (argparse's own convention)
+        self.exit(EXIT_BAD_INPUT, f"qftopt: {message}\n")
+
+
+def _parse_sets(items: list[str]) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise SpecError(f"expected NAME=VALUE, got {item!r}", "--set", file="<command line>")
+        name, value = item.split("=", 1)
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _design_from_args(spec, args) -> tuple[str, dict]:
+    if args.design and args.set:
+        raise SpecError("give --design or --set, not both", "--design", file="<command line>")
+    if args.design:
+        if args.design not in spec.reference_designs:
+            known = ", ".join(spec.reference_designs) or "none"
+            raise SpecError(f"unknown design {args.design!r}; reference designs: {known}",
+                            "reference_designs", file=spec.file)
+        return args.design, spec.reference_designs[args.design]
+    if args.set:
+        values = _parse_sets(args.set)
+        try:
+            return "--set", spec.validate_design(values, "--set")
+        except SpecError as err:
+            raise err.with_file("<command line>") from None
+    raise SpecError("give a design: --design NAME or --set NAME=VALUE ...", "--design", file="<command line>")
+
+
+def _cmd_check(args) -> int:
+    from qftopt.verify.check import check
+    from qftopt.common.output import write_json
+    from qftopt.spec.format import load_spec
+    from qftopt.views.text import format_report
+
+    spec = load_spec(args.spec)
+    _check_output_paths(args, spec)
+    name, design = _design_from_args(spec, args)
+    report = check(spec, design)
+    if args.json:
+        write_json(args.json, report.to_dict(), protect=[args.spec])
+    print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))
+    return EXIT_VERIFIED if report.verified else EXIT_NOT_VERIFIED
+
+
+def _cmd_solve(args) -> int:
+    from qftopt.common.output import write_json
+    from qftopt.synthesis.rounds import solve
+    from qftopt.spec.format import load_spec
+    from qftopt.views.text import format_round, format_solve
+
+    spec = load_spec(args.spec)
+    _check_output_paths(args, spec)
+    progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
+    result = solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds, progress=progress,
+                   mode=args.mode)
+    print(format_solve(spec, result))
+    data = result.to_dict()
+    if args.plots or args.report or args.json:
+        from qftopt.report import analyze_all, make_plots, write_report
+
+        name = "least_violation" if result.status == "infeasible" else "optimum"
+        designs = {name: result.design, **spec.reference_designs}
+        reports = {name: result.report, **{n: r for n, (r, _) in result.references.items()}}
+        wanted = designs if (args.plots or args.report) else {name: result.design}
+        try:
+            views = bool(args.plots or args.report)  # else the JSON only: no Nichols-chart data
+            analyses = analyze_all(spec, wanted, reports, bounds=views, quiet=args.quiet)
+        except SpecError:
+            if args.plots or args.report:
+                raise
+            analyses = {name: {}}  # the views do not apply to this spec; the JSON goes without them
+        pre = analyses[name].get("prefilter")
+        if pre is not None:
+            data["prefilter"] = pre.to_dict()
+            checked = analyses[name].get("prefilter_check")
+            if checked is not None:  # absolute tracking |T_L| <= |F T| <= |T_U|, by the checker
+                data["prefilter"]["verified"] = checked.verified
+                data["prefilter"]["worst_margin_db"] = checked.worst_margin_db
+        if "time" in analyses[name]:
+            data["time_domain"] = analyses[name]["time"]
+        if args.plots or args.report:  # every figure drawn once (files and page), with the simulations
+            from qftopt.report import render_outputs
+
+            out = render_outputs(spec, designs, analyses, formats=("png", "svg") if args.plots else ("png",),
+                                 simulation=bool(args.report), quiet=args.quiet)
+        if args.plots:
+            for path in make_plots(spec, designs, args.plots, analyses=analyses, figures=out["figures"]):
+                print(f"wrote {path}")
+        if args.report:
+            extra = {"status": result.status, "solve time": f"{result.solve_seconds:.2f} s",
+                     "rounds": len(result.rounds)}
+            page = write_report(spec, designs, args.report, optimum_name=name, extra=extra, analyses=analyses,
+                                simulation=out["simulation"], figures=out["figures"],
+                                simulation_images=out["simulation_images"])
+            print(f"wrote {page}")
+    if args.json:
+        write_json(args.json, data, protect=[args.spec])
+    met = result.verified or result.status == "met_at_design_frequencies"
+    return EXIT_VERIFIED if met else EXIT_NOT_VERIFIED
+
+
+def _check_output_paths(args, spec) -> None:
+    """Fail before the work if an output path is an input, a folder, or cannot be written."""
+    from qftopt.common.output import check_output_path
+
+    for path in (getattr(args, "json", None), getattr(args, "report", None)):
+        if path:
+            check_output_path(path, protect=[spec.file])
+    if getattr(args, "plots", None):
+        check_output_path(args.plots, protect=[spec.file], folder=True)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``qftopt``."""
+    parser = _Parser(prog="qftopt", description="Robust QFT controller synthesis by optimization.")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    sub.required = True
+    p = sub.add_parser("check", help="judge one design against every spec and member")
+    p.add_argument("spec", help="the spec (YAML file)")
+    p.add_argument("--design", help="a reference design named in the spec")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a tunable value (repeat)")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON")
+    p.set_defaults(func=_cmd_check)
+    p = sub.add_parser("solve", help="find the minimum-objective design and verify it")
+    p.add_argument("spec", help="the spec (YAML file)")
+    p.add_argument("--json", metavar="FILE", help="write the result as JSON")
+    p.add_argument("--starts", type=int, default=None, help="number of seeded random starts")
+    p.add_argument("--seed", type=int, default=None, help="seed of the random starts")
+    p.add_argument("--max-seconds", type=float, default=None, help="time limit of the optimizer")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--mode", choices=("dense", "design"), default=None,
+                   help="dense (default): verified on the dense range; design: each spec at its design frequencies")
+    p.add_argument("--plots", metavar="DIR", help="write Nichols charts, closed-loop families and steps here")
+    p.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
+    p.set_defaults(func=_cmd_solve)
+    from qftopt.cli import simulate as cli_simulate
+    from qftopt.cli import views as cli_views
+
+    cli_views.add_subcommands(sub)
+    cli_simulate.add_subcommands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``qftopt`` command."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (SpecError, OutputError) as err:
+        print(f"qftopt: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("qftopt: interrupted", file=sys.stderr)
+        return 130
+    except QftoptError as err:
+        print(f"qftopt: error: {err}", file=sys.stderr)
+        return EXIT_NOT_VERIFIED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,183 @@
+"""Frequency responses and exact transfer functions of spec expressions (numpy, no CasADi).
+
+:func:`frequency_response` evaluates expressions on a family of members and a frequency grid
+as complex arrays of shape ``(members, frequencies)``, in chunks of members so memory stays
+bounded. :func:`transfer_function` gives one member's exact zero/pole/gain form.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from qftopt.expressions import expr as ex
+from qftopt.errors import SpecError
+from qftopt.spec.members import Family
+from qftopt.spec.format import Spec
+from qftopt.expressions.zpk import ZpkOps, s_variable
+
+MAX_CHUNK_ELEMENTS = 16_384
+"""Members × frequencies per chunk of :func:`frequency_response` (at least 8 members): the
+complex temporaries (256 kB) stay in the CPU cache, about 2× faster on the paper's family
+than chunks of 500 000 (measured 268 ms vs 564 ms for 4033 members × 801 points)."""
+
+
+def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, cache: dict,
+                  subtrees: dict | None = None, keep: set | None = None):
+    """``leaf(name)`` for :func:`qftopt.expressions.expr.evaluate`: member values, tunables, blocks (memoized
+    in ``cache``); with ``subtrees``, equal sub-expressions of different blocks (``1 + LO + LI``
+    in both ``T`` and ``TD``) are evaluated once too (only those in ``keep``)."""
+
+    def leaf(name: str):
+        if name == ex.S:
+            return s_value
+        if name in values:
+            return values[name]
+        if name in design:
+            return design[name]
+        if name in cache:
+            return cache[name]
+        out = ex.evaluate(spec.blocks[name], ops, leaf, subtrees, keep)
+        cache[name] = out
+        return out
+
+    return leaf
+
+
+def frequency_response(
+    spec: Spec,
+    family: Family,
+    design: Mapping[str, float],
+    nodes: Mapping[str, ex.Node],
+    omega: np.ndarray,
+    overrides: Mapping | None = None,
+) -> dict:
+    """Evaluate expressions at ``s = jω`` for every member.
+
+    Parameters
+    ----------
+    spec : Spec
+    family : Family
+    design : mapping
+        Tunable values (complete).
+    nodes : mapping
+        Key → expression tree.
+    omega : array
+        Frequencies in rad/s: shape ``(m,)`` for all members, or ``(len(family), m)`` for
+        each member its own (then non-finite values are not repaired from the exact form).
+    overrides : mapping, optional
+        Block name → value used instead of the block, broadcastable to
+        ``(len(family), len(omega))`` (the QFT bounds put a trial controller in place of ``Gc``).
+
+    Returns
+    -------
+    dict
+        Key → complex array of shape ``(len(family), len(omega))``.
+    """
+    omega = np.asarray(omega, dtype=float)
+    per_member = omega.ndim == 2
+    n, m = len(family), omega.shape[-1]
+    overrides = {k: np.asarray(v) for k, v in (overrides or {}).items()}
+    out = {k: np.empty((n, m), dtype=complex) for k in nodes}
+    chunk = max(8, MAX_CHUNK_ELEMENTS // max(m, 1))
+    s_all = 1j * (omega if per_member else omega[None, :])
+    keep = ex.shared_subtrees(nodes.values(), spec.blocks)
+    for start in range(0, n, chunk):
+        stop = min(n, start + chunk)
+        s = s_all[start:stop] if per_member else s_all
+        values = {k: v[start:stop, None] for k, v in family.values.items()}
+        cache: dict = {k: (v[start:stop] if v.ndim == 2 and v.shape[0] == n > 1 else v) for k, v in overrides.items()}
+        subtrees: dict = {}
+        leaf = _leaf_factory(spec, values, design, s, ex.NUMPY, cache, subtrees, keep)
+        with np.errstate(all="ignore"):
+            for key, node in nodes.items():
+                val = ex.evaluate(node, ex.NUMPY, leaf, subtrees, keep)
+                out[key][start:stop] = np.broadcast_to(val, (stop - start, m))
+        # ``leaf`` refers to itself (a reference cycle): without this the chunk's block values
+        # would live until the next garbage collection, and memory would grow with the family.
+        cache.clear()
+        subtrees.clear()
+    if not overrides and not per_member:  # the exact forms know nothing of the overrides
+        for key, node in nodes.items():
+            _repair_non_finite(spec, family, design, key, node, omega, out[key])
+    return out
+
+
+def _repair_non_finite(spec: Spec, family: Family, design: Mapping, key: str, node: ex.Node,
+                       omega: np.ndarray, values: np.ndarray) -> None:
+    """Re-evaluate non-finite samples from the exact zero/pole/gain form, in place.
+
+    Evaluating block by block, ``L/(1 + L)`` is ``inf/inf = nan`` exactly at a jω-axis pole of
+    the plant (the ACC benchmark's undamped pair, a double integrator at ω = 0), although the
+    closed loop is finite there: its exact form has the common factor cancelled. Samples that
+    stay non-finite in the exact form (a genuine pole on the axis) are left as they are.
+    """
+    bad = ~np.isfinite(values)
+    if not bad.any():
+        return
+    rows = np.flatnonzero(bad.any(axis=1))
+    try:
+        tf = transfer_functions(spec, family.take(rows), design, {key: node})[key]
+    except (SpecError, KeyError, ValueError, np.linalg.LinAlgError):
+        return
+    cols = np.flatnonzero(bad[rows].any(axis=0))
+    with np.errstate(all="ignore"):
+        exact = tf(1j * omega[cols])
+        # a pole of the exact form at (or within rounding of) jω is genuine: stays infinite
+        if tf.poles.shape[1]:
+            dist = np.abs(1j * omega[cols][None, :, None] - tf.poles[:, None, :])
+            near = np.nanmin(np.where(np.isnan(dist), np.inf, dist), axis=2) <= 1e-9 * np.maximum(omega[cols], 1.0)
+            exact = np.where(near, complex(np.inf, np.nan), exact)
+    sub = values[np.ix_(rows, cols)]
+    fix = bad[np.ix_(rows, cols)]
+    sub[fix] = exact[fix]
+    values[np.ix_(rows, cols)] = sub
+
+
+def bound_response(spec: Spec, node: ex.Node, omega: np.ndarray) -> np.ndarray:
+    """Evaluate a bound (an expression of ``s`` only) at ``s = jω``; shape ``(len(omega),)``."""
+    s = 1j * np.asarray(omega, dtype=float)
+    leaf = _leaf_factory(spec, {}, {}, s, ex.NUMPY, {})
+    with np.errstate(all="ignore"):
+        val = ex.evaluate(node, ex.NUMPY, leaf)
+    return np.broadcast_to(np.asarray(val, dtype=complex), s.shape).copy()
+
+
+def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
+                       nodes: Mapping[str, ex.Node]) -> dict:
+    """Exact zero/pole/gain forms of expressions for every member (batched).
+
+    Returns
+    -------
+    dict
+        Key → :class:`~qftopt.expressions.zpk.Zpk` holding ``len(family)`` members.
+
+    Raises
+    ------
+    SpecError
+        If an expression divides by the zero function for some member.
+    """
+    n = len(family)
+    ops = ZpkOps(n)
+    cache: dict = {}
+    subtrees: dict = {}
+    keep = ex.shared_subtrees(nodes.values(), spec.blocks)
+    leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep)
+    out = {}
+    for key, node in nodes.items():
+        try:
+            out[key] = ops.lift(ex.evaluate(node, ops, leaf, subtrees, keep))
+        except ZeroDivisionError:
+            raise SpecError(f"{key}: division by the zero function for some member; check the blocks",
+                            "blocks") from None
+        except np.linalg.LinAlgError:
+            raise SpecError(f"{key}: polynomial coefficients overflow for some member (parameter values "
+                            "too extreme for float64?)", "parameters") from None
+    return out
+
+
+def db(x: np.ndarray) -> np.ndarray:
+    """``20·log10|x|`` with ``-inf`` for zero."""
+    with np.errstate(divide="ignore"):
+        return 20.0 * np.log10(np.abs(x))

@@ -1,0 +1,1002 @@
+"""Load and validate a QFT problem from YAML or a Python mapping into a :class:`Spec`.
+
+Every check here raises :class:`~qftopt.errors.SpecError` with the key path of the
+offending entry. The spec format is documented key by key in ``docs/spec.md``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from qftopt.expressions import expr as ex
+from qftopt.spec import structures as st
+from qftopt.errors import SpecError
+
+TOP_KEYS = (
+    "name", "description", "source", "parameters", "scenarios", "nominal_scenario", "sampling",
+    "blocks", "tunables", "specs", "objective", "reference_designs", "check", "solve",
+    "views", "simulation", "controller", "loop",
+)
+REQUIRED_TOP = ("parameters", "blocks", "tunables", "specs", "objective")
+SPEC_KINDS = ("upper", "lower", "spread")
+ALL_SPEC_KINDS = SPEC_KINDS + tuple(st.QFT_KINDS)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A plant parameter.
+
+    Attributes
+    ----------
+    name : str
+    kind : str
+        ``"fixed"``, ``"uncertain"``, ``"derived"`` or ``"scenario"``.
+    value : float or None
+        Fixed value (``fixed``).
+    min, nominal, max : float or None
+        Range (``uncertain``).
+    expr : Node or None
+        Definition (``derived``), in terms of other parameters.
+    unit : str
+    """
+
+    name: str
+    kind: str
+    value: float | None = None
+    min: float | None = None
+    nominal: float | None = None
+    max: float | None = None
+    expr: Any = None
+    unit: str = ""
+
+
+@dataclass(frozen=True)
+class Tunable:
+    """A controller parameter the optimizer chooses.
+
+    Attributes
+    ----------
+    name : str
+    min, max : float
+        Bounds (SI units).
+    unit : str
+    fixed : float or None
+        If set, the tunable is held at this value.
+    initial : float or None
+        Start value for the optimizer.
+    scale : float
+        Typical magnitude; the optimizer works with ``value / scale``.
+    log : bool
+        Optimize ``log10(value)`` instead (for quantities spanning decades).
+    """
+
+    name: str
+    min: float
+    max: float
+    unit: str = ""
+    fixed: float | None = None
+    initial: float | None = None
+    scale: float = 1.0
+    log: bool = False
+
+
+@dataclass(frozen=True)
+class FrequencyRange:
+    """The frequencies (rad/s) a spec applies to.
+
+    Attributes
+    ----------
+    min, max : float
+        Range of the continuous spec (rad/s).
+    points_per_decade : int or None
+        Design grid density (the optimizer's coarse grid).
+    values : tuple of float or None
+        An explicit list instead of a grid.
+    """
+
+    min: float
+    max: float
+    points_per_decade: int | None = None
+    values: tuple | None = None
+
+    def grid(self, points_per_decade: int | None = None) -> np.ndarray:
+        """A logarithmic grid over the range (or the explicit list), rad/s.
+
+        The grid points are ``10**(k/ppd)`` for whole ``k`` (anchored at the decades, so the
+        grids of different specs share their points), plus both ends of the range.
+        """
+        if self.values is not None and points_per_decade is None:
+            return np.array(self.values, dtype=float)
+        return log_grid(self.min, self.max, points_per_decade or self.points_per_decade or 10)
+
+
+def log_grid(lo: float, hi: float, points_per_decade: int) -> np.ndarray:
+    """Frequencies ``10**(k/ppd)`` inside ``[lo, hi]`` plus ``lo`` and ``hi``, ascending, rad/s."""
+    a, b = math.log10(lo) * points_per_decade, math.log10(hi) * points_per_decade
+    k = np.arange(math.ceil(a - 1e-9), math.floor(b + 1e-9) + 1)
+    inner = 10.0 ** (k / points_per_decade)
+    inner = inner[(inner > lo * (1 + 1e-12)) & (inner < hi * (1 - 1e-12))]
+    return np.concatenate([[lo], inner, [hi]])
+
+
+@dataclass(frozen=True)
+class SpecItem:
+    """One closed-loop specification.
+
+    Attributes
+    ----------
+    name : str
+    label : str
+        Free text, e.g. the paper's equation number.
+    kind : str
+        ``"upper"``: ``|f| ≤ |bound|``; ``"lower"``: ``|f| ≥ |bound|``; ``"spread"``: the
+        spread of ``20·log10|f|`` over members at most ``20·log10(|upper|/|lower|)``.
+    expr_name : str
+        The expression text (usually a block name).
+    expr : Node
+    bound, upper, lower : Node or None
+    omega : FrequencyRange
+    design_frequencies : tuple of float or None
+        If given, the optimizer samples only these (design-frequency mode).
+    """
+
+    name: str
+    label: str
+    kind: str
+    expr_name: str
+    expr: Any
+    omega: FrequencyRange
+    bound: Any = None
+    upper: Any = None
+    lower: Any = None
+    design_frequencies: tuple | None = None
+
+
+@dataclass(frozen=True)
+class CheckSettings:
+    """Settings of the independent checker.
+
+    Attributes
+    ----------
+    points_per_decade : int
+        Dense grid density (default 200).
+    random_members : int
+        Seeded random members drawn uniformly from the uncertain box, per scenario.
+    seed : int
+    tolerance_db : float
+        A margin ≥ −tolerance counts as met.
+    worst_case_search : bool
+        Local search over the continuous parameters from the worst members.
+    loop_margins : bool
+        Report the worst gain and phase margins of ``loop.L`` (needs a ``loop``).
+    """
+
+    points_per_decade: int = 200
+    random_members: int = 2000
+    seed: int = 0
+    tolerance_db: float = 0.01
+    worst_case_search: bool = True
+    loop_margins: bool = True
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """How design members are drawn from the family.
+
+    Attributes
+    ----------
+    vertices : bool
+        All vertices of the uncertain box, in every scenario.
+    levels : dict
+        Extra levels per uncertain parameter (added to min and max).
+    include_nominal : bool
+        The nominal member (nominal scenario) is always included unless set false.
+    grid : dict
+        Number of evenly spaced levels per uncertain parameter (a parameter grid template).
+    grid_log : tuple of str
+        Parameters of ``grid`` whose levels are spaced logarithmically (needs ``min > 0``).
+    """
+
+    vertices: bool = True
+    levels: dict = field(default_factory=dict)
+    include_nominal: bool = True
+    grid: dict = field(default_factory=dict)
+    grid_log: tuple = ()
+
+
+@dataclass
+class Spec:
+    """A validated QFT problem.
+
+    Attributes
+    ----------
+    name, description, source : str
+    file : str
+        Where it was loaded from (``"<dict>"`` for a mapping).
+    parameters : dict of Parameter
+    scenarios : dict
+        Scenario name → {parameter name → value}.
+    nominal_scenario : str or None
+    sampling : Sampling
+    blocks : dict
+        Block name → expression tree; ``block_text`` keeps the source strings.
+    tunables : dict of Tunable
+    specs : list of SpecItem
+    objective : Node
+    objective_text : str
+    reference_designs : dict
+        Name → {tunable → value}, complete (fixed tunables filled in).
+    check : CheckSettings
+    solve : dict
+        Optimizer options (validated by :mod:`qftopt.solve`).
+    raw : dict
+        The mapping as given.
+    loop : dict
+        The ``loop`` description: ``L`` (and ``P``, ``C``, ``F`` if given) → expression tree.
+    loop_text : dict
+        The same as expression strings.
+    """
+
+    name: str
+    description: str
+    source: str
+    file: str
+    parameters: dict
+    scenarios: dict
+    nominal_scenario: str | None
+    sampling: Sampling
+    blocks: dict
+    block_text: dict
+    tunables: dict
+    specs: list
+    objective: Any
+    objective_text: str
+    reference_designs: dict
+    check: CheckSettings
+    solve: dict
+    raw: dict
+    loop: dict = field(default_factory=dict)
+    loop_text: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        from qftopt.common.notebook import spec_repr
+
+        return spec_repr(self)
+
+    def _repr_html_(self) -> str:
+        from qftopt.common.notebook import spec_html
+
+        return spec_html(self)
+
+    @property
+    def uncertain(self) -> list[str]:
+        """Names of the uncertain parameters, in spec order."""
+        return [p.name for p in self.parameters.values() if p.kind == "uncertain"]
+
+    @property
+    def scenario_names(self) -> list[str]:
+        """Scenario names (one unnamed scenario ``""`` if the spec has none)."""
+        return list(self.scenarios) or [""]
+
+    @property
+    def free_tunables(self) -> list[str]:
+        """Names of the tunables the optimizer chooses."""
+        return [t.name for t in self.tunables.values() if t.fixed is None]
+
+    def validate_design(self, design: Mapping[str, Any], where: str = "design") -> dict:
+        """Complete and check a design (tunable → value).
+
+        Fixed tunables are filled in; every free tunable must be given, finite and
+        within its bounds.
+
+        Returns
+        -------
+        dict
+            Tunable name → float, in spec order.
+        """
+        return _validate_design(self, design, where)
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def load_spec(source: Any) -> Spec:
+    """Load a spec from a YAML file path or a mapping, and validate it.
+
+    Parameters
+    ----------
+    source : str or os.PathLike or Mapping or Spec
+        A path to a YAML file, or the same structure as a Python dict.
+
+    Returns
+    -------
+    Spec
+
+    Raises
+    ------
+    SpecError
+        On any invalid input, naming the file and the key path.
+    """
+    if isinstance(source, Spec):
+        return source
+    if isinstance(source, Mapping):
+        file = "<dict>"
+        data = source
+    elif isinstance(source, (str, os.PathLike)):
+        file = os.fspath(source)
+        data = _read_yaml(file)
+    else:
+        raise SpecError(f"expected a file path or a mapping, got {type(source).__name__}", file="<spec>")
+    try:
+        return _build(data, file)
+    except SpecError as err:
+        raise err.with_file(file) from None
+    except RecursionError:
+        raise SpecError("expression nesting is too deep", file=file) from None
+
+
+def _read_yaml(file: str) -> Any:
+    try:
+        with open(file, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise SpecError(f"cannot read the spec: {exc.strerror}", file=file) from None
+    except UnicodeDecodeError:
+        raise SpecError("the spec is not UTF-8 text", file=file) from None
+    try:
+        # libyaml's loader where PyYAML has it: it reads a deeply nested file without Python
+        # recursion (5000 nested lists: 0.07 s, against a RecursionError after 0.86 s).
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except RecursionError:
+        raise SpecError(f"the YAML is nested too deeply (Python's recursion limit, {sys.getrecursionlimit()}, "
+                        "is reached reading it)", file=file) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        line = mark.line + 1 if mark is not None else None
+        raise SpecError(f"YAML syntax error: {problem}", file=file, line=line) from None
+    if not isinstance(data, Mapping):
+        raise SpecError("expected a mapping at the top of the spec", file=file)
+    return data
+
+
+def _keys(data: Any, path: str, allowed: tuple, required: tuple = ()) -> Mapping:
+    if not isinstance(data, Mapping):
+        raise SpecError(f"expected a mapping, got {_typename(data)}", path)
+    for key in data:
+        if not isinstance(key, str):
+            raise SpecError(f"keys must be strings, got {key!r}", path or "<top>")
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else f"; allowed: {', '.join(allowed)}"
+            raise SpecError(f"unknown key {key!r}{hint}", _join(path, key) or "<top>")
+    for key in required:
+        if key not in data:
+            raise SpecError(f"missing required key {key!r}", path or "<top>")
+    return data
+
+
+def _join(path: str, key: Any) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else str(key)
+
+
+def _typename(value: Any) -> str:
+    if value is None:
+        return "nothing (null)"
+    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean"}.get(
+        type(value), type(value).__name__
+    )
+
+
+def _number(value: Any, path: str) -> float:
+    if isinstance(value, bool) or value is None or isinstance(value, (list, dict)):
+        raise SpecError(f"expected a number, got {_typename(value)}", path)
+    return ex.constant_value(value, path)
+
+
+def _name(value: Any, path: str) -> str:
+    if not isinstance(value, str) or not value.isidentifier():
+        raise SpecError(f"expected a name (letters, digits, _), got {value!r}", path)
+    if value == ex.S:
+        raise SpecError("'s' is reserved for the Laplace variable", path)
+    return value
+
+
+MAX_NESTING = 64
+"""Deepest nesting of mappings and lists a spec may have (the paper's is 4)."""
+
+
+def _check_unicode(data: Any, path: str) -> None:
+    """Reject text that is not valid Unicode (lone surrogates, e.g. from a YAML ``"\\ud800"`` escape).
+
+    Iterative, and each mapping or list is visited once: YAML aliases are shared objects, so a
+    file of nested aliases (a "billion laughs" file) costs its size, not its expansion. Also
+    refuses nesting deeper than :data:`MAX_NESTING`, so no later walk can hit Python's
+    recursion limit.
+    """
+    seen: set = set()
+    stack = [(data, path, 0)]
+    while stack:
+        item, where, depth = stack.pop()
+        if depth > MAX_NESTING:
+            shown = where if len(where) <= 60 else where[:60] + "..."
+            raise SpecError(f"nested deeper than {MAX_NESTING} levels", shown or "<top>")
+        if isinstance(item, str):
+            try:
+                item.encode("utf-8")
+            except UnicodeEncodeError:
+                raise SpecError("the text is not valid Unicode (it holds a lone surrogate)", where or "<top>") from None
+        elif isinstance(item, (Mapping, list)):
+            if id(item) in seen:
+                continue
+            seen.add(id(item))
+            if isinstance(item, Mapping):
+                for key, value in item.items():
+                    sub = f"{where}.{key}" if where else str(key)
+                    stack.append((value, sub, depth + 1))
+                    stack.append((key, sub, depth + 1))
+            else:
+                stack.extend((value, f"{where}[{i}]", depth + 1) for i, value in enumerate(item))
+
+
+def _build(data: Mapping, file: str) -> Spec:
+    _check_unicode(data, "")
+    data = _convert_interop(data)
+    required = REQUIRED_TOP if "controller" not in data else tuple(k for k in REQUIRED_TOP if k not in ("blocks", "tunables"))
+    _keys(data, "", TOP_KEYS, required)
+    data = _expand_controllers(data)
+    parameters, scenario_params = _parameters(data.get("parameters"), data.get("scenarios"))
+    scenarios = _scenarios(data.get("scenarios"), scenario_params)
+    nominal_scenario = None
+    if scenarios:
+        nominal_scenario = data.get("nominal_scenario", next(iter(scenarios)))
+        if not isinstance(nominal_scenario, str) or nominal_scenario not in scenarios:
+            raise SpecError(
+                f"unknown scenario {nominal_scenario!r}; known: {', '.join(scenarios)}", "nominal_scenario"
+            )
+    elif "nominal_scenario" in data:
+        raise SpecError("there are no scenarios to choose from", "nominal_scenario")
+    tunables = _tunables(data.get("tunables"))
+    for name in tunables:
+        if name in parameters:
+            raise SpecError(f"{name!r} is already a {parameters[name].kind} parameter", f"tunables.{name}")
+    blocks, block_text = _blocks(data.get("blocks"), parameters, tunables)
+    known = set(parameters) | set(tunables) | set(blocks) | {ex.S}
+    loop_text = st.loop_description(data.get("loop"))
+    loop = {}
+    for key, text in loop_text.items():
+        loop[key] = ex.parse(text, f"loop.{key}")
+        _known_names(loop[key], known, f"loop.{key}")
+    specs = _spec_items(data.get("specs"), known, blocks, tunables, loop_text)
+    objective_text = data.get("objective")
+    objective = ex.parse(objective_text, "objective")
+    unknown = ex.names(objective) - set(tunables)
+    if unknown:
+        raise SpecError(
+            f"the objective may use tunables only; unknown {sorted(unknown)}; tunables: {', '.join(tunables)}",
+            "objective",
+        )
+    spec = Spec(
+        name=str(data.get("name", os.path.splitext(os.path.basename(file))[0])),
+        description=str(data.get("description", "")),
+        source=str(data.get("source", "")),
+        file=file,
+        parameters=parameters,
+        scenarios=scenarios,
+        nominal_scenario=nominal_scenario,
+        sampling=_sampling(data.get("sampling"), parameters),
+        blocks=blocks,
+        block_text=block_text,
+        tunables=tunables,
+        specs=specs,
+        objective=objective,
+        objective_text=str(objective_text),
+        reference_designs={},
+        check=_check_settings(data.get("check")),
+        solve=_solve_settings(data.get("solve")),
+        raw=dict(data),
+        loop=loop,
+        loop_text=loop_text,
+    )
+    refs = data.get("reference_designs") or {}
+    if not isinstance(refs, Mapping):
+        raise SpecError(f"expected a mapping of design name → tunable values, got {_typename(refs)}",
+                        "reference_designs")
+    for name, values in refs.items():
+        _name(name, "reference_designs")
+        spec.reference_designs[name] = _validate_design(spec, values, f"reference_designs.{name}")
+    return spec
+
+
+SOLVE_KEYS = ("starts", "seed", "max_rounds", "coarse_points_per_decade", "max_seconds", "ipopt", "mode",
+              "stability_degree")
+SOLVE_MODES = ("dense", "design")
+
+
+def _solve_settings(data: Any) -> dict:
+    out = dict(_keys(data or {}, "solve", SOLVE_KEYS))
+    if "mode" in out and out["mode"] not in SOLVE_MODES:
+        raise SpecError(f"expected one of {', '.join(SOLVE_MODES)}, got {out['mode']!r}", "solve.mode")
+    if "stability_degree" in out and out["stability_degree"] is not None:
+        value = _number(out["stability_degree"], "solve.stability_degree")
+        if value < 0:
+            raise SpecError(f"expected a stability degree >= 0 (1/s), got {value:g}", "solve.stability_degree")
+        out["stability_degree"] = value
+    return out
+
+
+def _parameters(data: Any, scenario_data: Any) -> tuple[dict, dict]:
+    if not isinstance(data, Mapping) or not data:
+        raise SpecError(f"expected a non-empty mapping of parameter name → value, got {_typename(data)}",
+                        "parameters")
+    scenario_params: dict = {}
+    if scenario_data is not None:
+        if not isinstance(scenario_data, Mapping) or not scenario_data:
+            raise SpecError(f"expected a non-empty mapping of scenario name → values, got "
+                            f"{_typename(scenario_data)}", "scenarios")
+        for sname, values in scenario_data.items():
+            if isinstance(values, Mapping):
+                scenario_params.update(dict.fromkeys(k for k in values if isinstance(k, str)))
+    params: dict = {}
+    derived_src: dict = {}
+    for name, value in data.items():
+        path = f"parameters.{name}"
+        _name(name, "parameters")
+        if name in scenario_params:
+            raise SpecError("a parameter is defined both here and in scenarios", path)
+        if isinstance(value, Mapping):
+            if "expr" in value:
+                _keys(value, path, ("expr", "unit", "description"))
+                derived_src[name] = (value["expr"], str(value.get("unit", "")))
+                continue
+            if "value" in value:
+                _keys(value, path, ("value", "unit", "description"))
+                params[name] = Parameter(name, "fixed", value=_number(value["value"], f"{path}.value"),
+                                         unit=str(value.get("unit", "")))
+                continue
+            _keys(value, path, ("min", "nominal", "max", "unit", "description"), ("min", "max"))
+            lo = _number(value["min"], f"{path}.min")
+            hi = _number(value["max"], f"{path}.max")
+            if lo > hi:
+                raise SpecError(f"min {lo:g} is greater than max {hi:g}", path)
+            if not math.isfinite(hi - lo):
+                raise SpecError(f"the range [{lo:g}, {hi:g}] is too wide (max - min overflows)", path)
+            nom = _number(value.get("nominal", 0.5 * (lo + hi)), f"{path}.nominal")
+            if not lo <= nom <= hi:
+                raise SpecError(f"nominal {nom:g} is outside [min, max] = [{lo:g}, {hi:g}]", f"{path}.nominal")
+            kind = "uncertain" if hi > lo else "fixed"
+            params[name] = Parameter(name, kind, value=nom if kind == "fixed" else None, min=lo, nominal=nom,
+                                     max=hi, unit=str(value.get("unit", "")))
+        elif isinstance(value, str) and _is_expression_with_names(value, path):
+            derived_src[name] = (value, "")
+        else:
+            params[name] = Parameter(name, "fixed", value=_number(value, path))
+    for name in scenario_params:
+        params[name] = Parameter(name, "scenario")
+    # Derived parameters: parse, check names, order topologically (cycles are errors).
+    for name, (text, unit) in derived_src.items():
+        params[name] = Parameter(name, "derived", expr=ex.parse(text, f"parameters.{name}"), unit=unit)
+    known = set(params)
+    for name in derived_src:
+        refs = ex.names(params[name].expr)
+        if ex.S in refs:
+            raise SpecError("a parameter cannot depend on s; put frequency-dependent parts in blocks",
+                            f"parameters.{name}")
+        unknown = refs - known
+        if unknown:
+            raise SpecError(f"unknown name(s) {sorted(unknown)} in a derived parameter; known parameters: "
+                            f"{', '.join(sorted(known))}", f"parameters.{name}")
+    _check_acyclic({n: ex.names(params[n].expr) & set(derived_src) for n in derived_src}, "parameters")
+    return params, scenario_params
+
+
+def _is_expression_with_names(text: str, path: str) -> bool:
+    return bool(ex.names(ex.parse(text, path)))
+
+
+def _check_acyclic(graph: Mapping[str, set], where: str) -> list[str]:
+    order: list[str] = []
+    state: dict = {}
+
+    def visit(n: str, stack: list[str]) -> None:
+        if state.get(n) == 2:
+            return
+        if state.get(n) == 1:
+            cycle = stack[stack.index(n):] + [n]
+            raise SpecError(f"circular definition: {' -> '.join(cycle)}", f"{where}.{n}")
+        state[n] = 1
+        for m in sorted(graph.get(n, ())):
+            visit(m, stack + [n])
+        state[n] = 2
+        order.append(n)
+
+    for n in graph:
+        visit(n, [])
+    return order
+
+
+def _scenarios(data: Any, scenario_params: set) -> dict:
+    if data is None:
+        return {}
+    out: dict = {}
+    for sname, values in data.items():
+        path = f"scenarios.{sname}"
+        _name(sname, "scenarios")
+        if not isinstance(values, Mapping) or not values:
+            raise SpecError(f"expected a mapping of parameter name → value, got {_typename(values)}", path)
+        missing = set(scenario_params) - set(values)
+        if missing:
+            raise SpecError(f"missing {sorted(missing)}: every scenario must set the same parameters", path)
+        out[sname] = {_name(k, path): _number(v, f"{path}.{k}") for k, v in values.items()}
+    return out
+
+
+def _tunables(data: Any) -> dict:
+    if not isinstance(data, Mapping) or not data:
+        raise SpecError(f"expected a non-empty mapping of tunable name → bounds, got {_typename(data)}",
+                        "tunables")
+    out: dict = {}
+    for name, value in data.items():
+        path = f"tunables.{name}"
+        _name(name, "tunables")
+        _keys(value, path, ("min", "max", "unit", "fixed", "initial", "scale", "log", "description"),
+              ("min", "max"))
+        lo = _number(value["min"], f"{path}.min")
+        hi = _number(value["max"], f"{path}.max")
+        if lo >= hi:
+            raise SpecError(f"min {lo:g} must be less than max {hi:g}", path)
+        fixed = value.get("fixed")
+        if fixed is not None:
+            fixed = _number(fixed, f"{path}.fixed")
+            if not lo <= fixed <= hi:
+                raise SpecError(f"fixed value {fixed:g} is outside [min, max] = [{lo:g}, {hi:g}]", f"{path}.fixed")
+        initial = value.get("initial")
+        if initial is not None:
+            initial = _number(initial, f"{path}.initial")
+            if not lo <= initial <= hi:
+                raise SpecError(f"initial value {initial:g} is outside [{lo:g}, {hi:g}]", f"{path}.initial")
+        log = value.get("log", False)
+        if not isinstance(log, bool):
+            raise SpecError(f"expected true or false, got {_typename(log)}", f"{path}.log")
+        if log and lo <= 0:
+            raise SpecError("a log-scaled tunable needs min > 0", f"{path}.min")
+        scale = value.get("scale")
+        scale = _number(scale, f"{path}.scale") if scale is not None else max(abs(lo), abs(hi))
+        if scale <= 0:
+            raise SpecError("scale must be positive", f"{path}.scale")
+        out[name] = Tunable(name, lo, hi, str(value.get("unit", "")), fixed, initial, scale, log)
+    return out
+
+
+def _blocks(data: Any, parameters: dict, tunables: dict) -> tuple[dict, dict]:
+    if not isinstance(data, Mapping) or not data:
+        raise SpecError(f"expected a non-empty mapping of block name → expression, got {_typename(data)}",
+                        "blocks")
+    blocks: dict = {}
+    text: dict = {}
+    for name, value in data.items():
+        _name(name, "blocks")
+        if name in parameters or name in tunables:
+            raise SpecError("this name is already a parameter or a tunable", f"blocks.{name}")
+        blocks[name] = ex.parse(value, f"blocks.{name}")
+        text[name] = str(value)
+    known = set(parameters) | set(tunables) | set(blocks) | {ex.S}
+    for name, node in blocks.items():
+        unknown = ex.names(node) - known
+        if unknown:
+            raise SpecError(f"unknown name(s) {sorted(unknown)}; known: {', '.join(sorted(known - {ex.S}))}, s",
+                            f"blocks.{name}")
+    _check_acyclic({n: ex.names(b) & set(blocks) for n, b in blocks.items()}, "blocks")
+    return blocks, text
+
+
+def _frequency_range(data: Any, path: str) -> FrequencyRange:
+    if isinstance(data, list):
+        if not data:
+            raise SpecError("expected a non-empty list of frequencies (rad/s)", path)
+        values = tuple(_number(v, f"{path}[{i}]") for i, v in enumerate(data))
+        for i, v in enumerate(values):
+            if v <= 0:
+                raise SpecError(f"frequencies must be > 0 rad/s, got {v:g}", f"{path}[{i}]")
+        return FrequencyRange(min(values), max(values), None, tuple(sorted(values)))
+    _keys(data, path, ("min", "max", "points_per_decade"), ("min", "max"))
+    lo = _number(data["min"], f"{path}.min")
+    hi = _number(data["max"], f"{path}.max")
+    if lo <= 0:
+        raise SpecError(f"frequencies must be > 0 rad/s, got min = {lo:g}", f"{path}.min")
+    if lo >= hi:
+        raise SpecError(f"min {lo:g} rad/s must be less than max {hi:g} rad/s (empty range)", path)
+    ppd = data.get("points_per_decade")
+    if ppd is not None:
+        ppd = _number(ppd, f"{path}.points_per_decade")
+        if ppd != int(ppd) or not 1 <= ppd <= 100000:
+            raise SpecError(f"expected a whole number between 1 and 100000, got {ppd:g}",
+                            f"{path}.points_per_decade")
+        ppd = int(ppd)
+    return FrequencyRange(lo, hi, ppd)
+
+
+SPEC_ITEM_KEYS = ("name", "label", "kind", "expr", "bound", "upper", "lower", "omega", "design_frequencies")
+
+
+def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict | None = None) -> list:
+    if not isinstance(data, list) or not data:
+        raise SpecError(f"expected a non-empty list of specs, got {_typename(data)}", "specs")
+    expanded = []
+    for i, item in enumerate(data):
+        path = f"specs[{i}]"
+        if isinstance(item, Mapping) and isinstance(item.get("kind"), str) and item["kind"] in st.QFT_KINDS:
+            _keys(item, path, SPEC_ITEM_KEYS + ("prefilter",), ("name", "kind", "omega"))
+        expanded.extend((path, sub) for sub in st.expand_spec_item(item, loop or {}, path))
+    items: list = []
+    seen: set = set()
+    for path, item in expanded:
+        if isinstance(item, Mapping) and "kind" in item and item["kind"] not in SPEC_KINDS:
+            close = difflib.get_close_matches(str(item["kind"]), ALL_SPEC_KINDS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise SpecError(f"expected one of {', '.join(ALL_SPEC_KINDS)}, got {item['kind']!r}{hint}",
+                            f"{path}.kind")
+        _keys(item, path, SPEC_ITEM_KEYS, ("name", "kind", "expr", "omega"))
+        name = item["name"]
+        if not isinstance(name, str) or not name:
+            raise SpecError(f"expected a non-empty string, got {_typename(name)}", f"{path}.name")
+        if name in seen:
+            raise SpecError(f"duplicate spec name {name!r}", f"{path}.name")
+        seen.add(name)
+        kind = item["kind"]
+        if kind not in SPEC_KINDS:
+            close = difflib.get_close_matches(str(kind), ALL_SPEC_KINDS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise SpecError(f"expected one of {', '.join(ALL_SPEC_KINDS)}, got {kind!r}{hint}", f"{path}.kind")
+        node = ex.parse(item["expr"], f"{path}.expr")
+        _known_names(node, known, f"{path}.expr")
+        bounds = {}
+        needed = ("bound",) if kind in ("upper", "lower") else ("upper", "lower")
+        for key in ("bound", "upper", "lower"):
+            if key in item and key not in needed:
+                raise SpecError(f"a {kind!r} spec takes {' and '.join(needed)}, not {key!r}", f"{path}.{key}")
+        for key in needed:
+            if key not in item:
+                raise SpecError(f"missing required key {key!r} for a {kind!r} spec", path)
+            b = ex.parse(item[key], f"{path}.{key}")
+            refs = _transitive_names(b, blocks)
+            bad = refs - {ex.S} - set(blocks)
+            if bad:
+                raise SpecError(f"a bound may use s and numbers (or a block of those) only; unknown or not "
+                                f"allowed: {sorted(bad)}", f"{path}.{key}")
+            _check_proper(b, blocks, f"{path}.{key}")
+            bounds[key] = b
+        omega = _frequency_range(item["omega"], f"{path}.omega")
+        design = item.get("design_frequencies")
+        if design is not None:
+            if not isinstance(design, list) or not design:
+                raise SpecError("expected a non-empty list of frequencies (rad/s)", f"{path}.design_frequencies")
+            design = tuple(sorted(_number(v, f"{path}.design_frequencies[{j}]") for j, v in enumerate(design)))
+            for v in design:
+                if not omega.min <= v <= omega.max:
+                    raise SpecError(f"design frequency {v:g} rad/s is outside the spec range "
+                                    f"[{omega.min:g}, {omega.max:g}]", f"{path}.design_frequencies")
+        items.append(SpecItem(name, str(item.get("label", "")), kind, str(item["expr"]), node, omega,
+                              bounds.get("bound"), bounds.get("upper"), bounds.get("lower"), design))
+    return items
+
+
+def _transitive_names(node, blocks: dict) -> set:
+    out: set = set()
+    todo = list(ex.names(node))
+    while todo:
+        n = todo.pop()
+        if n not in out:
+            out.add(n)
+            if n in blocks:
+                todo.extend(ex.names(blocks[n]))
+    return out
+
+
+def _known_names(node, known: set, path: str) -> None:
+    unknown = ex.names(node) - known
+    if unknown:
+        listing = ", ".join(sorted(known - {ex.S}))
+        raise SpecError(f"unknown name(s) {sorted(unknown)}; known: {listing}, s", path)
+
+
+def _sampling(data: Any, parameters: dict) -> Sampling:
+    if data is None:
+        return Sampling()
+    path = "sampling"
+    _keys(data, path, ("vertices", "levels", "include_nominal", "grid", "grid_log"))
+    for key in ("vertices", "include_nominal"):
+        if key in data and not isinstance(data[key], bool):
+            raise SpecError(f"expected true or false, got {_typename(data[key])}", f"{path}.{key}")
+    uncertain = [p for p in parameters.values() if p.kind == "uncertain"]
+    names = [p.name for p in uncertain]
+    levels: dict = {}
+    for name, values in _mapping(data.get("levels"), f"{path}.levels").items():
+        lpath = f"{path}.levels.{name}"
+        if name not in names:
+            raise SpecError(f"not an uncertain parameter; uncertain: {', '.join(names)}", lpath)
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"expected a non-empty list of values, got {_typename(values)}", lpath)
+        p = parameters[name]
+        vals = []
+        for j, v in enumerate(values):
+            x = p.nominal if v == "nominal" else _number(v, f"{lpath}[{j}]")
+            if not p.min <= x <= p.max:
+                raise SpecError(f"level {x:g} is outside [{p.min:g}, {p.max:g}]", f"{lpath}[{j}]")
+            vals.append(x)
+        levels[name] = tuple(vals)
+    grid: dict = {}
+    for name, n in _mapping(data.get("grid"), f"{path}.grid").items():
+        gpath = f"{path}.grid.{name}"
+        if name not in names:
+            raise SpecError(f"not an uncertain parameter; uncertain: {', '.join(names)}", gpath)
+        k = _number(n, gpath)
+        if k != int(k) or not 2 <= k <= 1000:
+            raise SpecError(f"expected a whole number of levels between 2 and 1000, got {k:g}", gpath)
+        grid[name] = int(k)
+    grid_log = data.get("grid_log", [])
+    if not isinstance(grid_log, list):
+        raise SpecError(f"expected a list of parameter names, got {_typename(grid_log)}", f"{path}.grid_log")
+    for j, name in enumerate(grid_log):
+        if name not in grid:
+            raise SpecError(f"{name!r} has no grid; grid_log lists parameters of sampling.grid "
+                            f"({', '.join(grid) or 'none'})", f"{path}.grid_log[{j}]")
+        if parameters[name].min <= 0:
+            raise SpecError("logarithmic levels need min > 0", f"{path}.grid_log[{j}]")
+    return Sampling(data.get("vertices", True), levels, data.get("include_nominal", True), grid, tuple(grid_log))
+
+
+def _mapping(data: Any, path: str) -> Mapping:
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise SpecError(f"expected a mapping of parameter name → value, got {_typename(data)}", path)
+    return data
+
+
+def _check_settings(data: Any) -> CheckSettings:
+    if data is None:
+        return CheckSettings()
+    path = "check"
+    _keys(data, path, ("points_per_decade", "random_members", "seed", "tolerance_db", "worst_case_search",
+                       "loop_margins"))
+    out = {}
+    for key, lo, hi in (("points_per_decade", 10, 100000), ("random_members", 0, 10**7), ("seed", 0, 2**32 - 1)):
+        if key in data:
+            v = _number(data[key], f"{path}.{key}")
+            if v != int(v) or not lo <= v <= hi:
+                raise SpecError(f"expected a whole number in [{lo}, {hi}], got {v:g}", f"{path}.{key}")
+            out[key] = int(v)
+    if "tolerance_db" in data:
+        v = _number(data["tolerance_db"], f"{path}.tolerance_db")
+        if not 0 <= v <= 10:
+            raise SpecError(f"expected a tolerance in [0, 10] dB, got {v:g}", f"{path}.tolerance_db")
+        out["tolerance_db"] = v
+    for key in ("worst_case_search", "loop_margins"):
+        if key in data:
+            if not isinstance(data[key], bool):
+                raise SpecError("expected true or false", f"{path}.{key}")
+            out[key] = data[key]
+    return CheckSettings(**out)
+
+
+def _validate_design(spec: Spec, design: Any, where: str) -> dict:
+    if not isinstance(design, Mapping):
+        raise SpecError(f"expected a mapping of tunable → value, got {_typename(design)}", where)
+    out: dict = {}
+    for key in design:
+        if key not in spec.tunables:
+            close = difflib.get_close_matches(str(key), list(spec.tunables), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else f"; tunables: {', '.join(spec.tunables)}"
+            raise SpecError(f"unknown tunable {key!r}{hint}", f"{where}.{key}")
+    for name, t in spec.tunables.items():
+        path = f"{where}.{name}"
+        if name in design:
+            v = _number(design[name], path)
+            if t.fixed is not None and v != t.fixed:
+                raise SpecError(f"{name} is fixed at {t.fixed:g} {t.unit}".rstrip() + f", got {v:g}", path)
+        elif t.fixed is not None:
+            v = t.fixed
+        else:
+            raise SpecError(f"missing a value for the tunable {name!r}", where)
+        if not t.min <= v <= t.max:
+            raise SpecError(f"{v:g} is outside the bounds [{t.min:g}, {t.max:g}] {t.unit}".rstrip(), path)
+        out[name] = v
+    return out
+
+
+def _check_proper(node, blocks: dict, path: str) -> None:
+    """Reject a bound with more zeros than poles (it grows without limit with ω)."""
+    from qftopt.expressions.zpk import ZpkOps, s_variable
+
+    ops = ZpkOps(1)
+    cache: dict = {}
+
+    def leaf(name):
+        if name == ex.S:
+            return s_variable(1)
+        if name not in cache:
+            cache[name] = ex.evaluate(blocks[name], ops, leaf)
+        return cache[name]
+
+    try:
+        with np.errstate(all="ignore"):
+            z = ops.lift(ex.evaluate(node, ops, leaf))
+    except ZeroDivisionError:
+        raise SpecError("the bound divides by zero", path) from None
+    except (ValueError, OverflowError, FloatingPointError, np.linalg.LinAlgError):
+        return  # numerically degenerate: the checker's finiteness checks report it
+    nz = int(np.sum(~np.isnan(z.zeros)))
+    npo = int(np.sum(~np.isnan(z.poles)))
+    if z.k[0] != 0 and nz > npo:
+        raise SpecError(f"the bound is not proper ({nz} zeros, {npo} poles): it grows without limit with "
+                        "frequency; add far-off poles, e.g. a factor 1/(s/1e6 + 1)", path)
+
+
+def _convert_interop(data: Mapping) -> Mapping:
+    """Replace python-control TransferFunction objects in blocks and spec bounds by expression strings."""
+    def is_tf(v):
+        return type(v).__module__.split(".")[0] == "control" and hasattr(v, "num") and hasattr(v, "den")
+
+    blocks = data.get("blocks")
+    specs = data.get("specs")
+    hit = isinstance(blocks, Mapping) and any(is_tf(v) for v in blocks.values())
+    hit = hit or (isinstance(specs, list) and any(isinstance(it, Mapping) and any(is_tf(it.get(k)) for k in
+                                                                               ("bound", "upper", "lower", "prefilter"))
+                                                  for it in specs))
+    if not hit:
+        return data
+    from qftopt.spec.tf_text import tf_to_expr
+
+    out = dict(data)
+    if isinstance(blocks, Mapping):
+        out["blocks"] = {k: (tf_to_expr(v, f"blocks.{k}") if is_tf(v) else v) for k, v in blocks.items()}
+    if isinstance(specs, list):
+        new = []
+        for i, it in enumerate(specs):
+            if isinstance(it, Mapping):
+                it = {k: (tf_to_expr(v, f"specs[{i}].{k}") if is_tf(v) else v) for k, v in it.items()}
+            new.append(it)
+        out["specs"] = new
+    return out
+
+
+def _expand_controllers(data: Mapping) -> Mapping:
+    """Merge the blocks and tunables of the ``controller`` entries; expand ``objective: {hf_gain: name}``."""
+    blocks, tunables, hf = st.expand_controllers(data.get("controller"))
+    out = dict(data)
+    if blocks:
+        given_b = data.get("blocks") or {}
+        given_t = data.get("tunables") or {}
+        if not isinstance(given_b, Mapping):
+            raise SpecError(f"expected a mapping of block name → expression, got {_typename(given_b)}", "blocks")
+        if not isinstance(given_t, Mapping):
+            raise SpecError(f"expected a mapping of tunable name → bounds, got {_typename(given_t)}", "tunables")
+        for name in blocks:
+            if name in given_b:
+                raise SpecError(f"{name!r} is both a controller and a block", f"blocks.{name}")
+        for name in tunables:
+            if name in given_t:
+                raise SpecError(f"{name!r} is generated by the controller structure; give its bounds in the "
+                                "controller entry", f"tunables.{name}")
+        out["blocks"] = {**blocks, **given_b}
+        out["tunables"] = {**tunables, **given_t}
+    obj = data.get("objective")
+    if isinstance(obj, Mapping):
+        _keys(obj, "objective", ("hf_gain",), ("hf_gain",))
+        target = obj["hf_gain"]
+        if target not in hf:
+            raise SpecError(f"hf_gain needs the name of a controller entry; controllers: {', '.join(hf) or 'none'}",
+                            "objective.hf_gain")
+        out["objective"] = hf[target]
+    return out

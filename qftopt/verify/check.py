@@ -1,0 +1,680 @@
+"""The independent checker: does a design meet every spec for every member?
+
+It never imports CasADi and shares nothing with the optimizer but the spec loader and the
+expression parser. For one design it
+
+1. evaluates every spec on a dense logarithmic grid over the spec's range (default 200
+   points per decade) for the design members plus seeded random members of every scenario;
+2. refines each local worst point between grid points with a bounded 1-D search;
+3. searches the continuous parameter box locally, started from the worst members, for a
+   worse member (vertices are not enough: in the paper's family the softest member has
+   V1o = V2o, inside the volume range);
+4. checks closed-loop stability of every checked member (:mod:`qftopt.verify.stability`).
+
+The verdict is *verified* only if every worst margin is ≥ −tolerance, every member is
+stable, and the two stability counts agree. A second verdict, ``design_frequency_verdict``,
+judges the same members at each spec's design frequencies only (what a published QFT design
+states); a design can pass it and still fail the dense check, and the report says where.
+With a ``loop`` description the report also carries the worst gain and phase margins of
+``L`` over the members (:mod:`qftopt.verify.margins`).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import wait as futures_wait
+from dataclasses import asdict, dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+from scipy.optimize import minimize, minimize_scalar
+
+from qftopt.spec import members as mem
+from qftopt.spec.members import Family
+from qftopt.evaluate.response import bound_response, db, frequency_response, transfer_functions
+from qftopt.expressions.zpk import Zpk, concat as zpk_concat, magnitude_db, magnitude_extremes
+from qftopt.errors import SpecError
+from qftopt.spec.format import CheckSettings, Spec, SpecItem, load_spec
+from qftopt.verify.stability import StabilityResult, check_stability
+from qftopt.common.threads import single_blas_thread
+from qftopt.verify.margins import MarginResult, loop_margins
+
+CRITICAL_POINTS = 4
+"""Local worst points refined and reported per spec."""
+
+ZPK_AGREEMENT_DB = 1e-6
+"""Largest allowed gap between the exact-form and the direct evaluation, dB."""
+
+CHUNK_ELEMENTS = 2_000_000
+"""Members are evaluated on the dense grid in chunks of at most this many member × frequency
+values (16 MB of float64 per array), so memory stays bounded for large families and grids."""
+
+
+@dataclass
+class CriticalPoint:
+    """A local worst point of one spec.
+
+    Attributes
+    ----------
+    omega : float
+        Frequency, rad/s.
+    margin_db : float
+        Margin there (positive = met), dB.
+    member : dict
+        The member that binds (the highest ``|f|`` for upper and spread specs).
+    member_low : dict or None
+        For a spread spec, the member with the lowest ``|f|``.
+    """
+
+    omega: float
+    margin_db: float
+    member: dict
+    member_low: dict | None = None
+
+
+@dataclass
+class SpecResult:
+    """The checker's finding for one spec.
+
+    Attributes
+    ----------
+    name, label, kind : str
+    worst_margin_db : float
+        Smallest margin found anywhere, dB (positive = met).
+    omega : float
+        Where, rad/s.
+    member, member_low : dict
+        Which member(s).
+    met : bool
+        ``worst_margin_db ≥ −tolerance``.
+    critical : list of CriticalPoint
+        Local worst points, worst first.
+    design_frequencies : list of float
+        The frequencies of the design-frequency verdict (rad/s): the spec's
+        ``design_frequencies``, or its design grid if it lists none.
+    design_frequency_margin_db : float
+        Worst margin over the same members at those frequencies only, dB.
+    design_frequency_omega : float
+        Where, rad/s.
+    design_frequency_met : bool
+        ``design_frequency_margin_db ≥ −tolerance``.
+    design_frequency_critical : list of CriticalPoint
+        Per design frequency, the margin and the binding member(s), worst first.
+    """
+
+    name: str
+    label: str
+    kind: str
+    worst_margin_db: float
+    omega: float
+    member: dict
+    met: bool
+    member_low: dict | None = None
+    critical: list = field(default_factory=list)
+    design_frequencies: list = field(default_factory=list)
+    design_frequency_margin_db: float = float("nan")
+    design_frequency_omega: float = float("nan")
+    design_frequency_met: bool = True
+    design_frequency_critical: list = field(default_factory=list)
+
+
+@dataclass
+class CheckReport:
+    """The verdict on one design.
+
+    Attributes
+    ----------
+    design : dict
+        Tunable → value (SI).
+    verified : bool
+        All specs met within the tolerance, every member stable, stability counts agree.
+    stable : bool
+    specs : list of SpecResult
+    stability : StabilityResult
+    tolerance_db : float
+    members_checked : int
+    grid_points : int
+        Dense grid points over all specs.
+    seconds : float
+    design_frequency_verdict : bool
+        Every spec met (within the tolerance) at its design frequencies, for the same members;
+        stability is not part of this verdict. ``verified`` is the other verdict: the dense
+        range plus closed-loop stability.
+    design_frequency_mode : bool
+        Some spec lists explicit ``design_frequencies``.
+    margins : MarginResult or None
+        Worst gain and phase margins of the loop ``L`` over the members (``None`` without a
+        ``loop`` description).
+    """
+
+    design: dict
+    verified: bool
+    stable: bool
+    specs: list
+    stability: StabilityResult
+    tolerance_db: float
+    members_checked: int
+    grid_points: int
+    seconds: float
+    design_frequency_verdict: bool = True
+    design_frequency_mode: bool = False
+    margins: MarginResult | None = None
+
+    @property
+    def worst_margin_db(self) -> float:
+        """The smallest margin over all specs, dB."""
+        return min(s.worst_margin_db for s in self.specs)
+
+    def __repr__(self) -> str:
+        from qftopt.common.notebook import report_repr
+
+        return report_repr(self)
+
+    def _repr_html_(self) -> str:
+        from qftopt.common.notebook import report_html
+
+        return report_html(self)
+
+    @property
+    def design_frequency_margin_db(self) -> float:
+        """The smallest margin at the design frequencies over all specs, dB."""
+        return min(s.design_frequency_margin_db for s in self.specs)
+
+    @property
+    def dense_verdict(self) -> bool:
+        """The dense-range-plus-stability verdict (the same as ``verified``)."""
+        return self.verified
+
+    @property
+    def verdict_summary(self) -> str:
+        """Both verdicts in one sentence, with where the dense check fails."""
+        first = "met at the design frequencies" if self.design_frequency_verdict else \
+            "NOT met at the design frequencies"
+        if self.verified:
+            return f"{first}; VERIFIED on the dense range with closed-loop stability"
+        why = []
+        for r in self.specs:
+            if not r.met:
+                where = f"{r.name} fails by {r.worst_margin_db:+.3f} dB at {r.omega:.4g} rad/s"
+                if r.design_frequencies and r.design_frequency_met:
+                    w = np.asarray(r.design_frequencies)
+                    below, above = w[w <= r.omega], w[w >= r.omega]
+                    if len(below) and len(above) and below[-1] != r.omega:
+                        where += f" (between the design frequencies {below[-1]:g} and {above[0]:g} rad/s)"
+                    elif not len(below) or not len(above):
+                        where += " (outside the design frequencies)"
+                why.append(where)
+        if not self.stable:
+            why.append(f"{self.stability.unstable_count} members closed-loop unstable")
+        elif not self.stability.nyquist_agrees:
+            why.append("the stability counts disagree")
+        return f"{first}; NOT VERIFIED on the dense range with stability: " + "; ".join(why)
+
+    def to_dict(self) -> dict:
+        """The report as plain data (the JSON of ``qftopt check``)."""
+        out = asdict(self)
+        out["worst_margin_db"] = self.worst_margin_db
+        out["design_frequency_margin_db"] = self.design_frequency_margin_db
+        out["verdict_summary"] = self.verdict_summary
+        return out
+
+
+class _Extremes:
+    """Per-frequency maximum and minimum of ``20log|f|`` over members, with the members."""
+
+    def __init__(self, f_db: np.ndarray, offset: int = 0):
+        # nan and +inf are rejected before (division by zero); -inf (|f| = 0) orders correctly.
+        self.imax = np.argmax(f_db, axis=0)
+        self.imin = np.argmin(f_db, axis=0)
+        cols = np.arange(f_db.shape[1])
+        self.fmax = f_db[self.imax, cols]
+        self.fmin = f_db[self.imin, cols]
+        self.imax = self.imax + offset
+        self.imin = self.imin + offset
+
+    @classmethod
+    def of_zpk(cls, tf: Zpk, omega: np.ndarray, offset: int = 0) -> "_Extremes | None":
+        """The extremes of exact forms, reduced block by block; ``None`` if not finite somewhere."""
+        fmax, imax, fmin, imin, finite = magnitude_extremes(tf, omega)
+        if not finite:
+            return None
+        ext = cls.__new__(cls)
+        ext.fmax, ext.fmin = fmax, fmin
+        ext.imax, ext.imin = imax + offset, imin + offset
+        return ext
+
+    def merge(self, other: "_Extremes") -> "_Extremes":
+        """Combine with the extremes of other members (their indices already offset)."""
+        up = other.fmax > self.fmax
+        down = other.fmin < self.fmin
+        self.fmax = np.where(up, other.fmax, self.fmax)
+        self.imax = np.where(up, other.imax, self.imax)
+        self.fmin = np.where(down, other.fmin, self.fmin)
+        self.imin = np.where(down, other.imin, self.imin)
+        return self
+
+
+class _Evaluator:
+    """Worst-over-members margins of every spec at given frequencies, for one design."""
+
+    def __init__(self, spec: Spec, design: dict):
+        self.spec = spec
+        self.design = design
+
+    def bound_db(self, item: SpecItem, omega: np.ndarray) -> np.ndarray:
+        """``20log|B|`` for upper/lower specs, the allowed spread for spread specs."""
+        if item.kind == "spread":
+            return db(bound_response(self.spec, item.upper, omega)) - db(bound_response(self.spec, item.lower, omega))
+        return db(bound_response(self.spec, item.bound, omega))
+
+    def response_db(self, family: Family, omega: np.ndarray, exprs: dict) -> dict:
+        """``20log|f|`` of the given expressions, shape ``(members, len(omega))``."""
+        resp = frequency_response(self.spec, family, self.design, exprs, omega)
+        return {k: db(v) for k, v in resp.items()}
+
+    def extremes(self, family: Family, omega: np.ndarray, exprs: dict, offset: int = 0) -> dict:
+        """Expression name → :class:`_Extremes` over the members at ``omega``."""
+        return {k: _Extremes(v, offset) for k, v in self.response_db(family, omega, exprs).items()}
+
+    @staticmethod
+    def margin(item: SpecItem, bound: np.ndarray, ext: _Extremes) -> tuple:
+        """Worst margin over members at each frequency, and the binding member indices."""
+        if item.kind == "upper":
+            return bound - ext.fmax, ext.imax, None
+        if item.kind == "lower":
+            return ext.fmin - bound, ext.imin, None
+        return bound - (ext.fmax - ext.fmin), ext.imax, ext.imin
+
+    def margin_at(self, item: SpecItem, tf, omega: np.ndarray) -> tuple:
+        """:meth:`margin` of one spec at ``omega`` from the members' exact forms ``tf``."""
+        ext = None
+        for start, stop in _chunks(len(tf), len(omega)):
+            part = _Extremes.of_zpk(_zpk_rows(tf, start, stop), omega, start)
+            if part is None:
+                part = _Extremes(magnitude_db(_zpk_rows(tf, start, stop), omega), start)
+            ext = part if ext is None else ext.merge(part)
+        return self.margin(item, self.bound_db(item, omega), ext)
+
+
+def check(spec: Any, design: Mapping[str, Any], settings: CheckSettings | None = None,
+          extra_members: Family | None = None) -> CheckReport:
+    """Judge a design against every spec, for every member, between grid points too.
+
+    Parameters
+    ----------
+    spec : Spec or str or mapping
+        The problem (loaded with :func:`qftopt.load_spec` if needed).
+    design : mapping
+        Tunable → value (SI); fixed tunables may be omitted.
+    settings : CheckSettings, optional
+        Overrides the spec's ``check`` section.
+    extra_members : Family, optional
+        Members to check besides the design and random members.
+
+    Returns
+    -------
+    CheckReport
+    """
+    with single_blas_thread():
+        return _check(spec, design, settings, extra_members)
+
+
+def _check(spec, design, settings, extra_members) -> CheckReport:
+    t0 = time.perf_counter()
+    spec = load_spec(spec)
+    settings = settings or spec.check
+    design = spec.validate_design(design)
+    parts = [mem.design_members(spec)]
+    rnd = mem.random_members(spec, settings.random_members, settings.seed)
+    if rnd is not None:
+        parts.append(rnd)
+    if extra_members is not None and len(extra_members):
+        parts.append(extra_members)
+    family = mem.concat(parts)
+    sampled = len(family)
+    margin_job = None
+    if "L" in spec.loop and getattr(settings, "loop_margins", True):
+        # The loop margins do not depend on the rest of the check: a second thread computes
+        # them for the sampled members meanwhile (numpy releases the GIL in its array loops).
+        margin_job = _background().submit(_margins_of, spec, design, family)
+    try:
+        ev = _Evaluator(spec, design)
+        grids = [item.omega.grid(settings.points_per_decade) for item in spec.specs]
+        grids = [np.union1d(g, item.omega.values) if item.omega.values is not None else g
+                 for g, item in zip(grids, spec.specs)]
+        dense = _Dense(spec, ev, grids)
+        dense.add(family)
+        if settings.worst_case_search and spec.uncertain:
+            found = []
+            for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
+                found.extend(_search(spec, ev, item, family, margin, hi, lo, omega))
+            if found:
+                extra = mem.concat(found)
+                dense.add(extra, offset=len(family))
+                family = mem.concat([family, extra])
+        describe = _describer(spec, family)
+        tfs = {name: zpk_concat(parts) for name, parts in dense.tfs.items()}
+        results = []
+        for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
+            results.append(_refine(ev, item, tfs[item.expr_name], margin, hi, lo, omega, describe,
+                                   settings.tolerance_db))
+        closed_loops = {item.expr_name: item.expr for item in spec.specs}
+        stability = check_stability(spec, family, design, closed_loops, describe, tfs)
+        verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
+        for item, r in zip(spec.specs, results):
+            _design_frequency_margin(ev, item, tfs[item.expr_name], r, describe, settings.tolerance_db)
+        margins = None
+        if margin_job is not None:
+            # the search's members are judged apart and merged, so the result cannot depend on timing
+            margins = margin_job.result()
+            if len(family) > sampled:
+                margins = _merge_margins(margins, _margins_of(spec, design, family.take(np.arange(sampled, len(family)))))
+    except BaseException:
+        if margin_job is not None:  # the check failed: its margins are not wanted, and must not
+            margin_job.cancel()     # run on (or warn) into the caller's next call
+            futures_wait([margin_job])
+        raise
+    return CheckReport(
+        design=design,
+        verified=bool(verified),
+        stable=bool(stability.stable),
+        specs=results,
+        stability=stability,
+        tolerance_db=settings.tolerance_db,
+        members_checked=len(family),
+        grid_points=int(sum(len(g) for g in grids)),
+        seconds=time.perf_counter() - t0,
+        design_frequency_verdict=bool(all(r.design_frequency_met for r in results)),
+        design_frequency_mode=any(item.design_frequencies is not None for item in spec.specs),
+        margins=margins,
+    )
+
+
+_BACKGROUND = None
+
+
+def _background():
+    """The background thread for the loop margins, which do not depend on the rest of a check;
+    numpy releases the GIL in its array loops, so they overlap with the dense-grid work on a
+    second core. (Stability in a second such thread was measured slower inside ``solve``,
+    where the reference worker already uses the other core: median 3.11 s vs 2.86 s.)"""
+    global _BACKGROUND
+    # A forked child inherits the executor but not its threads: it makes its own.
+    if _BACKGROUND is None or _BACKGROUND[0] != os.getpid():
+        from concurrent.futures import ThreadPoolExecutor
+
+        _BACKGROUND = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="qftopt-margins"))
+    return _BACKGROUND[1]
+
+
+def _margins_of(spec: Spec, design: dict, family: Family) -> MarginResult:
+    """Worst loop margins of ``L`` over ``family``."""
+    with single_blas_thread():
+        tf_loop = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
+        return loop_margins(tf_loop, spec.loop_text["L"], _describer(spec, family))
+
+
+def _merge_margins(a: MarginResult, b: MarginResult) -> MarginResult:
+    """The worst loop margins over two disjoint sets of members (``a`` on ties)."""
+    g = a if abs(a.gain_margin_db) <= abs(b.gain_margin_db) else b
+    p = a if abs(a.phase_margin_deg) <= abs(b.phase_margin_deg) else b
+    return MarginResult(
+        loop=a.loop,
+        gain_margin_db=g.gain_margin_db, gain_margin_omega=g.gain_margin_omega,
+        gain_margin_member=g.gain_margin_member,
+        phase_margin_deg=p.phase_margin_deg, phase_margin_omega=p.phase_margin_omega,
+        phase_margin_member=p.phase_margin_member,
+        members=a.members + b.members,
+    )
+
+
+def _design_frequency_margin(ev, item: SpecItem, tf, result: SpecResult, describe, tol: float) -> None:
+    """Fill in the design-frequency view of one spec: the same members, its design frequencies only."""
+    w = np.asarray(item.design_frequencies if item.design_frequencies is not None else item.omega.grid(),
+                   dtype=float)
+    margin, hi, lo = ev.margin_at(item, tf, w)
+    i = int(np.argmin(margin))
+    order = np.argsort(margin, kind="stable")
+    result.design_frequency_critical = [
+        CriticalPoint(float(w[j]), float(margin[j]), describe(int(hi[j])),
+                      describe(int(lo[j])) if lo is not None else None) for j in order]
+    result.design_frequencies = [float(x) for x in w]
+    result.design_frequency_margin_db = float(margin[i])
+    result.design_frequency_omega = float(w[i])
+    result.design_frequency_met = bool(margin[i] >= -tol)
+
+
+def _describer(spec: Spec, family: Family):
+    keys = spec.uncertain + [p.name for p in spec.parameters.values() if p.kind == "derived"]
+
+    def describe(i: int) -> dict:
+        out = family.member(i, keys)
+        out["origin"] = str(family.origin[i])
+        return out
+
+    return describe
+
+
+def _require_finite(spec: Spec, name: str, f_db: np.ndarray, omega: np.ndarray, family: Family) -> None:
+    bad = np.isnan(f_db) | (f_db == np.inf)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        k = next(n for n, it in enumerate(spec.specs) if it.expr_name == name)
+        member = family.member(int(i), spec.uncertain)
+        raise SpecError(f"{name} is not finite at {omega[j]:.6g} rad/s for member {member} "
+                        "(division by zero at a sampled point?)", f"specs[{k}].expr")
+
+
+def _chunks(n: int, m: int) -> list:
+    """``(start, stop)`` member ranges with at most :data:`CHUNK_ELEMENTS` ``members × m`` values each."""
+    step = max(1, CHUNK_ELEMENTS // max(m, 1))
+    return [(a, min(n, a + step)) for a in range(0, n, step)]
+
+
+def _zpk_rows(tf: Zpk, start: int, stop: int) -> Zpk:
+    """Members ``start:stop`` of a batched exact form (``tf`` itself for all of them, so that
+    its cached root layouts serve repeated evaluations, e.g. the refinement's)."""
+    if start == 0 and stop >= len(tf):
+        return tf
+    return Zpk(tf.k[start:stop], tf.zeros[start:stop], tf.poles[start:stop])
+
+
+class _Dense:
+    """Worst margins of every spec on its dense grid, accumulated over batches of members."""
+
+    def __init__(self, spec: Spec, ev: _Evaluator, grids: list):
+        self.spec, self.ev, self.grids = spec, ev, grids
+        self.union: dict = {}
+        for item, g in zip(spec.specs, grids):
+            self.union[item.expr_name] = np.union1d(self.union.get(item.expr_name, g), g)
+        self.ext: dict = {}
+        self.tfs: dict = {}
+        self.zpk_gap_db = 0.0
+        self.direct_fallback = False
+
+    def add(self, family: Family, offset: int = 0) -> None:
+        """Evaluate more members and fold them into the extremes.
+
+        The dense grid is evaluated from the exact zero/pole/gain forms (fast, real arithmetic);
+        the direct expression evaluation on every 8th grid point must agree with it, or the
+        direct values are used on the whole grid.
+        """
+        exprs = {}
+        for item in self.spec.specs:
+            exprs.setdefault(item.expr_name, item.expr)
+        tfs = transfer_functions(self.spec, family, self.ev.design, exprs)  # roots only: small
+        for name, tf in tfs.items():
+            self.tfs.setdefault(name, []).append(tf)
+        n = len(family)
+        gaps = self._agreement_gaps(family, exprs, tfs)
+        for name, omega in self.union.items():
+            tf = tfs[name]
+            chunks = _chunks(n, len(omega))
+            gap = gaps[name]
+            self.zpk_gap_db = max(self.zpk_gap_db, gap)
+            use_direct = not gap <= ZPK_AGREEMENT_DB
+            self.direct_fallback |= use_direct
+            # pass 2: the dense grid, chunk by chunk, folded into the per-frequency extremes
+            for start, stop in chunks:
+                sub = family.take(np.arange(start, stop))
+                if use_direct:
+                    f_db = self.ev.response_db(sub, omega, {name: exprs[name]})[name]
+                    _require_finite(self.spec, name, f_db, omega, sub)
+                    ext = _Extremes(f_db, offset + start)
+                else:
+                    ext = _Extremes.of_zpk(_zpk_rows(tf, start, stop), omega, offset + start)
+                    if ext is None:  # not finite somewhere: find where, for the message
+                        f_db = magnitude_db(_zpk_rows(tf, start, stop), omega)
+                        _require_finite(self.spec, name, f_db, omega, sub)
+                        ext = _Extremes(f_db, offset + start)
+                self.ext[name] = ext if name not in self.ext else self.ext[name].merge(ext)
+        for i, (item, omega) in enumerate(zip(self.spec.specs, self.grids)):
+            for key in ("bound", "upper", "lower"):
+                node = getattr(item, key)
+                if node is not None:
+                    b = db(bound_response(self.spec, node, omega))
+                    bad = np.isnan(b) | np.isinf(b)
+                    if bad.any():
+                        raise SpecError(f"the bound is not finite and nonzero at {omega[bad][0]:.6g} rad/s "
+                                        "(a pole or zero on the jω axis inside the range?)", f"specs[{i}].{key}")
+
+    def _agreement_gaps(self, family: Family, exprs: dict, tfs: dict) -> dict:
+        """Per expression, the largest |direct − exact form| (dB) over every member at every 8th
+        point of its grid (the probe deciding the fallback for all members).
+
+        Expressions on the same grid are evaluated directly in one call, so the blocks they
+        share (``1 + LO + LI`` of ``T`` and ``TD``) are computed once.
+        """
+        grids: dict = {}
+        for name, omega in self.union.items():
+            grids.setdefault(omega.tobytes(), (omega, []))[1].append(name)
+        gaps = {}
+        for omega, names in grids.values():
+            probe = np.unique(np.r_[np.arange(0, len(omega), 8), len(omega) - 1])
+            gap = dict.fromkeys(names, 0.0)
+            for start, stop in _chunks(len(family), len(omega)):
+                sub = family.take(np.arange(start, stop))
+                direct = self.ev.response_db(sub, omega[probe], {name: exprs[name] for name in names})
+                for name in names:
+                    _require_finite(self.spec, name, direct[name], omega[probe], sub)
+                    exact = magnitude_db(_zpk_rows(tfs[name], start, stop), omega[probe])
+                    with np.errstate(invalid="ignore"):  # -inf - -inf: |f| = 0 both ways, no gap
+                        g = np.where(direct[name] == exact, 0.0, np.abs(direct[name] - exact))
+                    if g.size:
+                        gap[name] = max(gap[name], float(np.max(np.where(np.isfinite(g), g, np.inf))))
+            gaps.update(gap)
+        return gaps
+
+    def margins(self) -> list:
+        """Per spec: (margin, binding member, low member or None, grid)."""
+        out = []
+        for item, omega in zip(self.spec.specs, self.grids):
+            full = self.union[item.expr_name]
+            idx = np.searchsorted(full, omega)
+            e = self.ext[item.expr_name]
+            sub = _Extremes.__new__(_Extremes)
+            sub.fmax, sub.imax, sub.fmin, sub.imin = e.fmax[idx], e.imax[idx], e.fmin[idx], e.imin[idx]
+            margin, hi, lo = self.ev.margin(item, self.ev.bound_db(item, omega), sub)
+            out.append((margin, hi, lo, omega))
+        return out
+
+
+def _local_minima(margin: np.ndarray, count: int) -> list[int]:
+    """Indices of the ``count`` lowest local minima, worst first, at least a few points apart."""
+    m = np.where(np.isnan(margin), -np.inf, margin)
+    left = np.r_[np.inf, m[:-1]]
+    right = np.r_[m[1:], np.inf]
+    idx = np.where((m <= left) & (m <= right))[0]
+    idx = idx[np.argsort(m[idx], kind="stable")]
+    chosen: list[int] = []
+    for i in idx:
+        if all(abs(int(i) - j) > 3 for j in chosen):
+            chosen.append(int(i))
+        if len(chosen) == count:
+            break
+    return chosen
+
+
+def _refine(ev, item, tf, margin, hi, lo, omega, describe, tol) -> SpecResult:
+    """Refine the local worst points between grid points; build the spec's result."""
+    points = []
+    for i in _local_minima(margin, CRITICAL_POINTS):
+        w_best, m_best, h, l = omega[i], float(margin[i]), int(hi[i]), (None if lo is None else int(lo[i]))
+        if 0 < i < len(omega) - 1:
+            a, b = np.log10(omega[i - 1]), np.log10(omega[i + 1])
+
+            def at(logw: float) -> float:
+                return float(ev.margin_at(item, tf, np.array([10.0 ** logw]))[0][0])
+
+            res = minimize_scalar(at, bounds=(a, b), method="bounded", options={"xatol": 1e-7})
+            if res.fun < m_best:
+                w = np.array([10.0 ** res.x])
+                mm, hh, ll = ev.margin_at(item, tf, w)
+                w_best, m_best, h = float(w[0]), float(mm[0]), int(hh[0])
+                l = None if ll is None else int(ll[0])
+        points.append(CriticalPoint(float(w_best), m_best, describe(h), None if l is None else describe(l)))
+    points.sort(key=lambda p: p.margin_db)
+    worst = points[0]
+    return SpecResult(item.name, item.label, item.kind, worst.margin_db, worst.omega, worst.member,
+                      bool(worst.margin_db >= -tol), worst.member_low, points)
+
+
+SEARCH_STEP = 1e-6
+"""Forward-difference step of the worst-case search (unit box coordinates and log10 ω)."""
+
+
+def _search(spec, ev, item, family, margin, hi, lo, omega) -> list:
+    """Local worst-case search over the continuous parameters, from the worst members.
+
+    L-BFGS-B over the members' unit coordinates and ``log10 ω`` near each of the two worst
+    local minima; the objective and its forward-difference gradient are evaluated in one
+    batched call per iterate (every perturbed point is a member of the batch).
+    """
+    found = []
+    u_all = mem.unit_coordinates(spec, family)
+    k = u_all.shape[1]
+    for i in _local_minima(margin, 2):
+        a = np.log10(omega[max(i - 2, 0)])
+        b = np.log10(omega[min(i + 2, len(omega) - 1)])
+        starts = [int(hi[i])] + ([int(lo[i])] if lo is not None else [])
+        scen = [family.scenario[j] for j in starts]
+        bounds = [(0.0, 1.0)] * (k * len(starts)) + [(a, b)]
+        upper = np.array([hi_ for _, hi_ in bounds])
+
+        def members_of(x):
+            return [mem.from_unit(spec, scen[j], x[j * k:(j + 1) * k][None, :], "search") for j in range(len(starts))]
+
+        def values(points: np.ndarray) -> np.ndarray:
+            """The margin at each row of ``points`` (``-1e6`` where not finite)."""
+            fams = [mem.from_unit(spec, scen[j], points[:, j * k:(j + 1) * k], "search") for j in range(len(starts))]
+            w = 10.0 ** points[:, -1]
+            bound = ev.bound_db(item, w)
+            diag = np.arange(len(points))
+            vals = [ev.response_db(f, w, {item.expr_name: item.expr})[item.expr_name][diag, diag] for f in fams]
+            if item.kind == "upper":
+                val = bound - vals[0]
+            elif item.kind == "lower":
+                val = vals[0] - bound
+            else:
+                val = bound - (vals[0] - vals[1])
+            return np.where(np.isfinite(val), val, -1e6)
+
+        def fun_and_grad(x):
+            steps = np.where(x + SEARCH_STEP <= upper, SEARCH_STEP, -SEARCH_STEP)  # stay inside the box
+            points = np.vstack([x, x + np.diag(steps)])
+            v = values(points)
+            return float(v[0]), (v[1:] - v[0]) / steps
+
+        x0 = np.concatenate([u_all[j] for j in starts] + [[np.log10(omega[i])]])
+        f0 = fun_and_grad(x0)[0]
+        res = minimize(fun_and_grad, x0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": 60})
+        if res.fun < f0 - 1e-9:
+            found.extend(members_of(res.x))
+    return found
+
+
+def check_many(spec: Any, designs: Mapping[str, Mapping], settings: CheckSettings | None = None) -> dict:
+    """Check several named designs; name → CheckReport."""
+    spec = load_spec(spec)
+    return {name: check(spec, d, settings) for name, d in designs.items()}

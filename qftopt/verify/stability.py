@@ -1,0 +1,231 @@
+"""Closed-loop stability of members: exact poles, cross-checked by the argument principle.
+
+The poles come from :mod:`qftopt.expressions.zpk` (exact common factors cancelled). The cross-check
+counts ``P_R - Z_R`` (right-half-plane poles minus zeros) from the frequency response alone:
+along ``s = jω``, ``Δarg f = π·[(n_z - n_p) + 2·(P_R - Z_R)]`` with ``n_z - n_p`` read off the
+high-frequency slope, after dividing out the ``s^k`` factor at the origin. The two counts must
+agree; a disagreement is reported, never hidden.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from qftopt.spec.members import Family
+from qftopt.evaluate.response import frequency_response, transfer_functions
+from qftopt.spec.format import Spec
+
+SWEEP_PPD = 10
+"""Points per decade of the argument-principle sweep."""
+
+SUBDIVISIONS = 10
+"""A sweep interval whose phase step is π/4 or more is split into this many, recursively."""
+
+REFINE_LEVELS = 3
+"""Subdivision levels (10 → 100 → 1000 → 10 000 points per decade locally); the steps of the
+last level are taken as resolved."""
+
+AXIS_RTOL = 1e-10
+"""A root with ``|Re| ≤ AXIS_RTOL·max(|root|, 1)`` is on the imaginary axis (marginal)."""
+
+CHUNK_ELEMENTS = 2_000_000
+"""The argument-principle sweep evaluates members in chunks of at most this many
+member × frequency values, so memory stays bounded for large families."""
+
+
+@dataclass
+class StabilityResult:
+    """Stability of every checked member for every closed-loop function the specs use.
+
+    Attributes
+    ----------
+    stable : bool
+        Every pole of every function has a negative real part, for every member.
+    functions : list of str
+        The expressions examined.
+    members_checked : int
+    unstable_members : list of dict
+        Up to 10 unstable members: ``member``, ``function``, ``max_real_pole``.
+    unstable_count : int
+    max_real_pole : float
+        Largest real part of any pole over all members (rad/s).
+    nyquist_agrees : bool
+        The argument-principle count matches the poles for every member where it applies.
+    disagreements : list of dict
+        Members where the two counts differ (up to 10).
+    nyquist_skipped : int
+        Members where the count does not apply (roots on the imaginary axis).
+    """
+
+    stable: bool
+    functions: list
+    members_checked: int
+    unstable_members: list = field(default_factory=list)
+    unstable_count: int = 0
+    max_real_pole: float = float("-inf")
+    nyquist_agrees: bool = True
+    disagreements: list = field(default_factory=list)
+    nyquist_skipped: int = 0
+
+
+def _on_axis(roots: np.ndarray) -> np.ndarray:
+    scale = np.maximum(np.abs(roots), 1.0)
+    return np.abs(roots.real) <= AXIS_RTOL * scale  # nan → False
+
+
+def check_stability(spec: Spec, family: Family, design: dict, nodes: dict, describe,
+                    tfs: dict | None = None) -> StabilityResult:
+    """Check closed-loop stability of every member.
+
+    Parameters
+    ----------
+    nodes : dict
+        Function name → expression tree (the closed-loop functions the specs use).
+    describe : callable
+        ``describe(i)`` gives member ``i`` as a dict for the report.
+    tfs : dict, optional
+        The exact forms of ``nodes`` for ``family`` if already computed.
+    """
+    n = len(family)
+    tfs = tfs if tfs is not None else transfer_functions(spec, family, design, nodes)
+    result = StabilityResult(stable=True, functions=list(nodes), members_checked=n)
+    bad_any = np.zeros(n, dtype=bool)
+    for name, tf in tfs.items():
+        poles = tf.poles
+        re = np.where(np.isnan(poles), -np.inf, poles.real)
+        max_re = re.max(axis=1) if poles.shape[1] else np.full(n, -np.inf)
+        marginal = _on_axis(poles).any(axis=1)
+        unstable = (max_re >= 0) | marginal
+        result.max_real_pole = max(result.max_real_pole, float(np.max(max_re)) if n else -np.inf)
+        for i in np.where(unstable & ~bad_any)[0][: 10 - len(result.unstable_members)]:
+            result.unstable_members.append(
+                {"member": describe(int(i)), "function": name, "max_real_pole": float(max_re[i])}
+            )
+        bad_any |= unstable
+    _nyquist(spec, family, design, nodes, tfs, result, describe)
+    result.unstable_count = int(bad_any.sum())
+    result.stable = not bad_any.any()
+    return result
+
+
+def _sweep_span(tfs: dict) -> tuple[float, float]:
+    """Frequencies (rad/s) three decades beyond the smallest and largest nonzero root of all ``tfs``."""
+    mags = np.concatenate([np.abs(np.concatenate([tf.zeros, tf.poles], axis=1)).ravel() for tf in tfs.values()])
+    mags = mags[np.isfinite(mags) & (mags > 0)]
+    if len(mags) == 0:
+        return 1e-3, 1e3
+    lo, hi = mags.min() * 1e-3, mags.max() * 1e3
+    if hi / lo > 1e16:  # degenerate families: keep the sweep bounded (16 decades)
+        mid = np.sqrt(lo * hi)
+        lo, hi = mid * 1e-8, mid * 1e8
+    return float(lo), float(hi)
+
+
+def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> None:
+    """Cross-check every function's right-half-plane count by the argument principle.
+
+    All functions are swept together on one grid (:data:`SWEEP_PPD`), so their shared blocks
+    are evaluated once; only the intervals where the phase steps by π/4 or more are
+    subdivided (:func:`_phase_change`), not the whole sweep.
+    """
+    lo, hi = _sweep_span(tfs)
+    omega = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * SWEEP_PPD) + 1)
+    todo, k_origin, count_zpk = {}, {}, {}
+    for name, tf in tfs.items():
+        zeros, poles = tf.zeros, tf.poles
+        applicable = _applicable_mask(tf)
+        result.nyquist_skipped += int((~applicable).sum())
+        k_origin[name] = (zeros == 0).sum(axis=1) - (poles == 0).sum(axis=1)
+        count_zpk[name] = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - (
+            np.nan_to_num(zeros.real, nan=-1.0) > 0).sum(axis=1)
+        todo[name] = applicable
+    count_freq = {name: np.zeros(len(family), dtype=int) for name in tfs}
+    rows = np.flatnonzero(np.any(np.stack(list(todo.values())), axis=0)) if todo else np.zeros(0, int)
+    step = max(1, CHUNK_ELEMENTS // (len(omega) * max(len(tfs), 1)))
+    for start in range(0, len(rows), step):  # chunks of members: memory stays bounded
+        part = rows[start:start + step]
+        sub = family.take(part)
+        resp = frequency_response(spec, sub, design, {name: nodes[name] for name in tfs}, omega)
+        for name in tfs:
+            mine = todo[name][part]
+            f = resp[name][mine]
+            delta = _phase_change(spec, sub.take(np.flatnonzero(mine)), design, name, nodes[name], omega, f)
+            count_freq[name][part[mine]] = _count(f, omega, delta, k_origin[name][part[mine]])
+    for name in tfs:
+        differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & todo[name])
+        if len(differ):
+            result.nyquist_agrees = False
+            for i in differ[: max(0, 10 - len(result.disagreements))]:
+                result.disagreements.append(
+                    {"member": describe(int(i)), "function": name,
+                     "poles_minus_zeros_rhp_exact": int(count_zpk[name][i]),
+                     "poles_minus_zeros_rhp_frequency": int(count_freq[name][i])}
+                )
+
+
+def _wrapped_steps(phase: np.ndarray) -> np.ndarray:
+    """Phase increments along the last axis, wrapped to [−π, π)."""
+    return (np.diff(phase, axis=-1) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _phase_change(spec, sub, design, name, node, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Total phase change (rad) of each row of ``f`` along ``omega``, resolved locally.
+
+    Each step of the sweep is read as the wrapped increment; a step of π/4 or more may hide
+    a full turn, so its interval is split into :data:`SUBDIVISIONS` (log-spaced, evaluated at
+    each member's own frequencies) and its increment replaced by the sum of the parts,
+    recursively for :data:`REFINE_LEVELS` levels.
+    """
+    steps = _wrapped_steps(np.angle(f))
+    coarse = np.abs(steps) >= np.pi / 4
+    delta = np.where(coarse, 0.0, steps).sum(axis=1)
+    rows, cols = np.nonzero(coarse)
+    logw = np.log10(omega)
+    a, b = logw[cols], logw[cols + 1]
+    fa, fb = f[rows, cols], f[rows, cols + 1]
+    t = np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[1:-1]
+    for level in range(REFINE_LEVELS):
+        if len(rows) == 0:
+            break
+        inner = np.empty((len(rows), len(t)), dtype=complex)
+        chunk = max(1, CHUNK_ELEMENTS // len(t))
+        for start in range(0, len(rows), chunk):
+            sl = slice(start, start + chunk)
+            w = 10.0 ** (a[sl, None] + (b[sl] - a[sl])[:, None] * t[None, :])
+            inner[sl] = frequency_response(spec, sub.take(rows[sl]), design, {name: node}, w)[name]
+        seq = np.concatenate([fa[:, None], inner, fb[:, None]], axis=1)
+        parts = _wrapped_steps(np.angle(seq))
+        last = level == REFINE_LEVELS - 1
+        coarse = np.zeros_like(parts, dtype=bool) if last else np.abs(parts) >= np.pi / 4
+        np.add.at(delta, rows, np.where(coarse, 0.0, parts).sum(axis=1))
+        r, j = np.nonzero(coarse)
+        edges = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[None, :]
+        a, b = edges[r, j], edges[r, j + 1]
+        fa, fb = seq[r, j], seq[r, j + 1]
+        rows = rows[r]
+    return delta
+
+
+def _applicable_mask(tf) -> np.ndarray:
+    """Members where the argument principle applies: no roots on the jω axis but zeros at 0."""
+    zeros, poles = tf.zeros, tf.poles
+    return ~(_on_axis(zeros) & (zeros != 0)).any(axis=1) & ~_on_axis(poles).any(axis=1) & (tf.k != 0)
+
+
+def _count(f: np.ndarray, omega: np.ndarray, delta: np.ndarray, k_origin: np.ndarray) -> np.ndarray:
+    """``P_R - Z_R`` of each row from its phase change ``delta`` along ``omega``.
+
+    ``Δarg f = π·[(n_z − n_p) + 2·(P_R − Z_R)]``, with ``n_z − n_p`` read off the slope of
+    ``log10|f|`` over the last decade. The ``s^k`` factor at the origin is divided out
+    analytically: it shifts the phase by the constant ``k·π/2`` (no effect on the change)
+    and the slope by ``k``.
+    """
+    top = slice(-SWEEP_PPD - 1, None)  # the last decade: least-squares slope of log10|f| over log10 ω
+    x = np.log10(omega[top])
+    x = x - x.mean()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = np.log10(np.abs(f[:, top]))
+    slope = (y @ x) / (x @ x) - k_origin
+    return np.round((2 * delta / np.pi - np.round(slope)) / 2).astype(int)

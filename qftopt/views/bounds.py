@@ -1,0 +1,355 @@
+"""QFT bounds B(ω) on the nominal outer loop in the Nichols plane.
+
+The controller ``Gc`` is shaped on the nominal loop ``L0 = Gc·Pe_nom`` with the equivalent
+plant ``Pe = G1·G2/(1 + L_I)`` (inner loop closed first, as the paper does). Every closed-loop
+function a spec constrains is first order in ``Gc``; with ``Gc = L0/Pe_nom`` it is a bilinear
+(Möbius) function of ``L0`` for each member ``m``::
+
+    f_m(L0) = (a_m + b_m·L0) / (c_m + d_m·L0)
+
+For the paper, ``T = Gc·Pe/(1 + Gc·Pe)`` gives ``a = 0, b = Pe_m/Pe_nom, c = 1, d = b``, and
+``TD = [Gd/(1+L_I)] / (1 + Gc·Pe)`` gives ``a = Gd/(1+L_I), b = 0, c = 1, d = Pe_m/Pe_nom``.
+The coefficients are not derived by hand here but measured: the spec expression is evaluated
+with ``Gc`` replaced by three values and the Möbius map through them is solved for (checked
+at a fourth value), so any spec bilinear in the controller works.
+
+At a phase ``φ`` and a loop magnitude ``r`` an ``upper`` spec ``|f_m| ≤ W`` holds iff::
+
+    (|b|² − W²|d|²) r² + 2·Re[(a̅·b − W²·c̅·d)·e^{jφ}] r + |a|² − W²|c|² ≤ 0
+
+a quadratic inequality per member (``lower``: ≥ 0). The allowed magnitudes are found exactly
+from the roots. A ``spread`` spec couples members; its boundary is found by a bracketed
+(bisection) root search on a magnitude grid. Either way the allowed set at each phase is a
+list of magnitude intervals, open above or below or both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from qftopt.spec import members as mem
+from qftopt.errors import SpecError
+from qftopt.spec.members import Family
+from qftopt.evaluate.response import bound_response
+from qftopt.spec.format import Spec
+from qftopt.views.settings import ViewSettings, equivalent_plant, evaluate_with, nominal_loop, resolve
+
+_SAMPLES = np.array([0.25 + 0.0j, 2.0j, -4.0 + 1.0j])
+_PROBE = 1.5 - 0.5j
+
+
+@dataclass
+class Template:
+    """The template at the design frequencies: Möbius coefficients of every spec.
+
+    Attributes
+    ----------
+    omega : numpy.ndarray
+        Design frequencies, rad/s, shape ``(k,)``.
+    family : Family
+        The template members.
+    pe_nom : numpy.ndarray
+        Nominal equivalent plant at ``omega``.
+    coeffs : list
+        Per spec: ``(a, b, c, d)`` complex arrays of shape ``(members, k)``.
+    level : list
+        Per spec: ``|W|`` (upper, lower) or the allowed spread in dB (spread), shape ``(k,)``.
+    """
+
+    omega: np.ndarray
+    family: Family
+    pe_nom: np.ndarray
+    coeffs: list
+    level: list
+    spec: Spec = field(repr=False, default=None)
+
+
+def _mobius(f: np.ndarray) -> tuple:
+    """Möbius coefficients through ``f`` at the sample loops; ``f`` has shape (3, n, k)."""
+    n, k = f.shape[1:]
+    rows = np.empty((n, k, 3, 4), dtype=complex)
+    for i, L in enumerate(_SAMPLES):
+        rows[:, :, i] = np.stack([np.ones_like(f[i]), L * np.ones_like(f[i]), -f[i], -f[i] * L], axis=-1)
+    scale = np.max(np.abs(rows), axis=(-1, -2), keepdims=True)
+    _, _, vh = np.linalg.svd(rows / scale)
+    v = np.conj(vh[..., -1, :])
+    return v[..., 0], v[..., 1], v[..., 2], v[..., 3]
+
+
+def template(spec: Spec, design: dict, settings: ViewSettings | None = None,
+             family: Family | None = None) -> Template:
+    """Measure the Möbius coefficients of every spec at the design frequencies.
+
+    Parameters
+    ----------
+    spec : Spec
+    design : dict
+        Tunable values (the inner loop depends on them, not only the controller).
+    settings : ViewSettings, optional
+    family : Family, optional
+        Template members (default: the design members plus ``settings.template_random``).
+
+    Raises
+    ------
+    SpecError
+        If a spec's expression is not bilinear in the controller block.
+    """
+    st = resolve(spec, settings)
+    design = spec.validate_design(design)
+    if family is None:
+        family = mem.design_members(spec)
+        rnd = mem.random_members(spec, st.template_random, st.seed)
+        if rnd is not None:
+            family = mem.concat([family, rnd])
+    omega = np.asarray(st.design_frequencies, dtype=float)
+    pe_nom = equivalent_plant(spec, mem.nominal(spec), design, st, omega)[0]
+    coeffs, level = [], []
+    for i, item in enumerate(spec.specs):
+        vals = []
+        for L in list(_SAMPLES) + [_PROBE]:
+            with np.errstate(all="ignore"):
+                gc = (L / pe_nom)[None, :]
+            vals.append(evaluate_with(spec, family, design, {"f": item.expr}, omega, {st.controller: gc})["f"])
+        a, b, c, d = _mobius(np.array(vals[:3]))
+        pred = (a + b * _PROBE) / (c + d * _PROBE)
+        err = np.abs(pred - vals[3]) / (1.0 + np.abs(vals[3]))
+        if not np.all(np.isfinite(err)) or err.max() > 1e-6:
+            raise SpecError(f"{item.expr_name} is not a bilinear function of the controller {st.controller!r} "
+                            "(QFT bounds need f = (a + b·Gc)/(c + d·Gc))", f"specs[{i}].expr", file=spec.file)
+        coeffs.append((a, b, c, d))
+        if item.kind == "spread":
+            lv = 20 * np.log10(np.abs(bound_response(spec, item.upper, omega) / bound_response(spec, item.lower, omega)))
+        else:
+            lv = np.abs(bound_response(spec, item.bound, omega))
+        level.append(lv)
+    return Template(omega, family, pe_nom, coeffs, level, spec)
+
+
+def margins(tpl: Template, k: int, j: int, loop) -> np.ndarray:
+    """Worst margin over the template of spec ``k`` at design frequency ``j`` (brute force).
+
+    Parameters
+    ----------
+    loop : complex array
+        Nominal-loop values ``L0``, any shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        Margins in dB (positive: the spec holds for every member), the shape of ``loop``.
+    """
+    loop = np.asarray(loop, dtype=complex)
+    a, b, c, d = (x[:, j].reshape((-1,) + (1,) * loop.ndim) for x in tpl.coeffs[k])
+    with np.errstate(all="ignore"):
+        f = 20 * np.log10(np.abs((a + b * loop) / (c + d * loop)))
+    item = tpl.spec.specs[k]
+    lv = tpl.level[k][j]
+    if item.kind == "upper":
+        return 20 * np.log10(lv) - np.max(f, axis=0)
+    if item.kind == "lower":
+        return np.min(f, axis=0) - 20 * np.log10(lv)
+    return lv - (np.max(f, axis=0) - np.min(f, axis=0))
+
+
+@dataclass
+class Bound:
+    """The allowed nominal-loop magnitudes at each phase, for one spec (or all) at one ω.
+
+    Attributes
+    ----------
+    name : str
+        Spec name, or ``"intersection"``.
+    omega : float
+        rad/s.
+    phase_deg : numpy.ndarray
+        Phase grid, degrees, −360…0.
+    intervals : list
+        Per phase, a list of allowed ``(low_db, high_db)`` magnitude intervals (``±inf`` when
+        open). An empty list: no magnitude is allowed at that phase.
+    applies : bool
+        False if ω lies outside the spec's frequency range (then everything is allowed).
+    """
+
+    name: str
+    omega: float
+    phase_deg: np.ndarray
+    intervals: list
+    applies: bool = True
+
+    def allowed(self, phase_deg, mag_db) -> np.ndarray:
+        """Whether points of the Nichols plane are allowed (phase wrapped, nearest grid phase)."""
+        ph, m = np.broadcast_arrays(np.asarray(phase_deg, dtype=float), np.asarray(mag_db, dtype=float))
+        wrapped = -np.mod(-ph, 360.0)  # in (-360, 0]
+        idx = np.abs(self.phase_deg[:, None] - wrapped.ravel()[None, :]).argmin(axis=0)
+        out = [any(lo <= mm <= hi for lo, hi in self.intervals[i]) for i, mm in zip(idx, m.ravel())]
+        return np.array(out, dtype=bool).reshape(ph.shape)
+
+    def distance_db(self, mag_db: np.ndarray) -> np.ndarray:
+        """Signed magnitude distance to the bound, dB, positive where allowed; shape (phases, mags)."""
+        mag_db = np.asarray(mag_db, dtype=float)
+        out = np.full((len(self.phase_deg), len(mag_db)), -np.inf)
+        for i, iv in enumerate(self.intervals):
+            if not iv:
+                out[i] = -1e3
+                continue
+            for lo, hi in iv:
+                out[i] = np.maximum(out[i], np.minimum(mag_db - lo, hi - mag_db))
+        return np.clip(out, -1e3, 1e3)
+
+    def lowest_allowed_db(self) -> np.ndarray:
+        """Per phase, the lowest allowed magnitude above every forbidden region (the classic
+        "stay above" bound), dB; ``-inf`` if everything up from −inf is allowed."""
+        return np.array([iv[-1][0] if iv and iv[-1][1] == np.inf else np.inf for iv in self.intervals])
+
+
+def _segments(margin_fn, phase_deg: np.ndarray, edges: list) -> list:
+    """Allowed intervals per phase from candidate boundary magnitudes (dB)."""
+    out = []
+    for i, e in enumerate(edges):
+        e = np.unique(e[np.isfinite(e)])
+        pts = np.concatenate([[-np.inf], e, [np.inf]])
+        mids = np.concatenate([[e[0] - 20.0] if len(e) else [0.0], (e[1:] + e[:-1]) / 2, [e[-1] + 20.0] if len(e) else []])
+        loop = 10 ** (mids / 20) * np.exp(1j * np.radians(phase_deg[i]))
+        ok = margin_fn(i, loop) >= 0
+        iv = []
+        for s, good in enumerate(ok):
+            if not good:
+                continue
+            lo, hi = pts[s], pts[s + 1]
+            if iv and iv[-1][1] == lo:
+                iv[-1] = (iv[-1][0], hi)
+            else:
+                iv.append((float(lo), float(hi)))
+        out.append(iv)
+    return out
+
+
+def _quadratic_edges(tpl: Template, k: int, j: int, phase: np.ndarray) -> list:
+    """Magnitudes (dB) where some member's quadratic changes sign, per phase."""
+    a, b, c, d = (x[:, j][:, None] for x in tpl.coeffs[k])
+    w2 = tpl.level[k][j] ** 2
+    e = np.exp(1j * np.radians(phase))[None, :]
+    qa = np.abs(b) ** 2 - w2 * np.abs(d) ** 2 + 0 * e.real
+    qb = 2 * np.real((np.conj(a) * b - w2 * np.conj(c) * d) * e)
+    qc = np.abs(a) ** 2 - w2 * np.abs(c) ** 2 + 0 * e.real
+    disc = qb ** 2 - 4 * qa * qc
+    with np.errstate(all="ignore"):
+        sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        q = -0.5 * (qb + np.copysign(sq, qb))  # stable roots: q/qa and qc/q
+        r1 = np.where(np.abs(qa) > 1e-14 * (np.abs(qb) + np.abs(qc)), q / qa, -qc / qb)
+        r2 = qc / q
+        roots = np.concatenate([r1, r2], axis=0)
+        roots_db = np.where(roots > 0, 20 * np.log10(np.abs(roots)), np.nan)
+    return [roots_db[:, i] for i in range(len(phase))]
+
+
+def _spread_edges(tpl: Template, k: int, j: int, phase: np.ndarray, mag_range: tuple) -> list:
+    """Magnitudes (dB) where the spread margin changes sign, per phase (grid + bisection)."""
+    grid = np.arange(mag_range[0], mag_range[1] + 0.5, 0.5)
+    e = np.exp(1j * np.radians(phase))[:, None]
+    m = margins(tpl, k, j, 10 ** (grid[None, :] / 20) * e)
+    sign = m >= 0
+    pi, gi = np.where(sign[:, 1:] != sign[:, :-1])
+    lo, hi = grid[gi], grid[gi + 1]
+    ok_lo = sign[pi, gi]
+    ph = e[pi, 0]
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        ok = margins(tpl, k, j, 10 ** (mid / 20) * ph) >= 0
+        same = ok == ok_lo
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    edges = [[] for _ in phase]
+    for p, v in zip(pi, (lo + hi) / 2):
+        edges[p].append(v)
+    return [np.array(x) for x in edges]
+
+
+@dataclass
+class Bounds:
+    """QFT bounds at every design frequency.
+
+    Attributes
+    ----------
+    omega : numpy.ndarray
+        rad/s.
+    phase_deg : numpy.ndarray
+    per_spec : dict
+        Spec name → list of :class:`Bound`, one per frequency.
+    intersection : list of Bound
+    template : Template
+    """
+
+    omega: np.ndarray
+    phase_deg: np.ndarray
+    per_spec: dict
+    intersection: list
+    template: Template = field(repr=False)
+
+    def loop_margins(self, spec: Spec, design: dict, settings: ViewSettings | None = None) -> dict:
+        """Worst margin (dB) of each spec at each design frequency for the design's own nominal
+        loop, evaluated exactly on the template: spec name → array over ``omega``."""
+        st = resolve(spec, settings)
+        L = nominal_loop(spec, spec.validate_design(design), st, self.omega)
+        return {it.name: np.array([float(margins(self.template, k, j, L[j])) if _in_range(it, w) else np.nan
+                                   for j, w in enumerate(self.omega)])
+                for k, it in enumerate(spec.specs)}
+
+
+def _in_range(item, w: float) -> bool:
+    return item.omega.min * (1 - 1e-12) <= w <= item.omega.max * (1 + 1e-12)
+
+
+def _intersect(a: list, b: list) -> list:
+    out = []
+    for lo1, hi1 in a:
+        for lo2, hi2 in b:
+            lo, hi = max(lo1, lo2), min(hi1, hi2)
+            if lo < hi:
+                out.append((lo, hi))
+    return sorted(out)
+
+
+def compute_bounds(spec: Spec, design: dict, settings: ViewSettings | None = None,
+                   family: Family | None = None) -> Bounds:
+    """QFT bounds of every spec and their intersection at the design frequencies.
+
+    Parameters
+    ----------
+    spec : Spec
+    design : dict
+        Tunable values; the inner loop (e.g. ``K_PL``, ``tau_HP``) shapes the bounds.
+    settings : ViewSettings, optional
+    family : Family, optional
+        Template members (default: the design members).
+
+    Returns
+    -------
+    Bounds
+    """
+    st = resolve(spec, settings)
+    tpl = template(spec, design, st, family)
+    phase = np.arange(-360.0, 0.0 + 1e-9, st.phase_step_deg)
+    per_spec: dict = {it.name: [] for it in spec.specs}
+    inter = []
+    for j, w in enumerate(tpl.omega):
+        combined = [[(-np.inf, np.inf)] for _ in phase]
+        for k, item in enumerate(spec.specs):
+            if not _in_range(item, w):
+                per_spec[item.name].append(Bound(item.name, float(w), phase, [[(-np.inf, np.inf)] for _ in phase],
+                                                 applies=False))
+                continue
+            if item.kind == "spread":
+                edges = _spread_edges(tpl, k, j, phase, st.magnitude_range_db)
+            else:
+                edges = _quadratic_edges(tpl, k, j, phase)
+
+            def fn(i, loop, k=k):
+                return margins(tpl, k, j, loop)
+
+            iv = _segments(fn, phase, edges)
+            per_spec[item.name].append(Bound(item.name, float(w), phase, iv))
+            combined = [_intersect(x, y) for x, y in zip(combined, iv)]
+        inter.append(Bound("intersection", float(w), phase, combined))
+    return Bounds(tpl.omega, phase, per_spec, inter, tpl)

@@ -1,0 +1,247 @@
+"""Figures of a QFT design (matplotlib, Agg backend): Nichols chart with bounds, closed-loop
+families against the spec bounds, and step responses of the family.
+
+Every function returns the :class:`matplotlib.figure.Figure` (and the data it drew, for
+tests); :func:`render` draws it once per format (PNG, SVG) to bytes, :func:`write_figure`
+writes those bytes through :func:`qftopt.common.output.write_text` and :func:`save` does both.
+
+The figures have fixed margins and gaps in inches (:func:`fixed_layout`) rather than
+``tight_layout`` and ``bbox_inches="tight"``: both measure every text's extent in an extra
+layout pass, the latter once more per saved format; on the paper's report that was about
+40 % of the time of drawing a figure. So each format is drawn exactly once.
+"""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from qftopt.views.bounds import Bounds  # noqa: E402
+from qftopt.common.output import write_text  # noqa: E402
+from qftopt.evaluate.response import bound_response, db, frequency_response  # noqa: E402
+from qftopt.spec.format import Spec, log_grid  # noqa: E402
+from qftopt.views.settings import ViewSettings, nichols_phase, nominal_loop, resolve  # noqa: E402
+
+plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100})
+
+
+def _colors(n: int) -> list:
+    cmap = plt.get_cmap("viridis" if n > 10 else "tab10")
+    return [cmap(i / max(n - 1, 1)) if n > 10 else cmap(i) for i in range(n)]
+
+
+FILE_DPI = 110
+"""Resolution of the PNG files (and of the report's embedded copies of them), dots per inch."""
+
+FORMATS = ("png", "svg")
+"""The formats :func:`save` writes."""
+
+
+def fixed_layout(fig, left: float, right: float, bottom: float, top: float, wspace: float = 0.0,
+                 hspace: float = 0.0) -> None:
+    """Place the subplot grid with margins and gaps given in inches (``subplots_adjust`` takes
+    fractions of the figure and of the mean axes size), and drop any layout engine so that
+    saving draws the figure once."""
+    w, h = fig.get_size_inches()
+    rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    axw = (w - left - right - wspace * (cols - 1)) / cols
+    axh = (h - bottom - top - hspace * (rows - 1)) / rows
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        wspace=wspace / axw, hspace=hspace / axh)
+    fig.set_layout_engine(None)
+
+
+def render(fig, formats=FORMATS, dpi: float = FILE_DPI) -> dict:
+    """The figure drawn once per format, as bytes (format → bytes); the figure is closed."""
+    out = {}
+    for ext in formats:
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, dpi=dpi)
+        out[ext] = buf.getvalue()
+    plt.close(fig)
+    return out
+
+
+def write_figure(data: dict, base: str, protect=()) -> list:
+    """Write rendered bytes (format → bytes, from :func:`render`) as ``base.<format>``
+    atomically; return the paths."""
+    return [write_text(f"{base}.{ext}", blob, protect) for ext, blob in data.items()]
+
+
+def save(fig, base: str, protect=()) -> list:
+    """Write ``base.png`` and ``base.svg`` atomically; return the paths."""
+    return write_figure(render(fig), base, protect)
+
+
+def figure_bytes(fig, fmt: str = "png", dpi: float = 90) -> bytes:
+    """The figure rendered to bytes (for embedding); the figure stays open."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi)
+    return buf.getvalue()
+
+
+def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
+            settings: ViewSettings | None = None):
+    """Nichols chart: intersection bounds B(ω), the nominal loop, design-frequency markers.
+
+    Returns
+    -------
+    fig, data : Figure, dict
+        ``data``: ``phase_deg``, ``mag_db`` of the loop curve and ``markers`` (ω, phase, dB).
+    """
+    st = resolve(spec, settings)
+    mags = np.linspace(st.magnitude_range_db[0], st.magnitude_range_db[1], 481)
+    fig, ax = plt.subplots(figsize=(9, 6.5))
+    colors = _colors(len(bounds.omega))
+    for b, c in zip(bounds.intersection, colors):
+        dist = bounds_distance = b.distance_db(mags)
+        if np.all(bounds_distance > 0):
+            continue
+        cs = ax.contour(b.phase_deg, mags, dist.T, levels=[0.0], colors=[c], linewidths=1.6)
+        ax.clabel(cs, fmt={0.0: f"B({b.omega:g})"}, fontsize=8, inline=True)
+        ax.contourf(b.phase_deg, mags, dist.T, levels=[-1e4, 0.0], colors=[c], alpha=0.06)
+    w = log_grid(min(0.1, bounds.omega[0] / 2), max(1000.0, bounds.omega[-1] * 2), 100)
+    loop = nominal_loop(spec, spec.validate_design(design), st, w)
+    ph, mg = nichols_phase(loop), db(loop)
+    ax.plot(ph, mg, "k-", lw=1.8, label="nominal loop $L_{0}(j\\omega)$")
+    lm = nominal_loop(spec, spec.validate_design(design), st, bounds.omega)
+    mph = np.interp(np.log(bounds.omega), np.log(w), ph)
+    markers = []
+    for om, p, m, c in zip(bounds.omega, mph, db(lm), colors):
+        ax.plot(p, m, "o", ms=7, color=c, mec="k", label=f"ω = {om:g} rad/s")
+        markers.append((float(om), float(p), float(m)))
+    ax.set_xlim(-360, 0)
+    ax.set_ylim(*st.magnitude_range_db)
+    ax.set_xticks(np.arange(-360, 1, 45))
+    ax.set_xlabel("open-loop phase ∠L₀(jω) (deg)")
+    ax.set_ylabel("open-loop magnitude |L₀(jω)| (dB)")
+    ax.set_title(title or "QFT bounds B(ω) and nominal loop (shaded: forbidden side)")
+    ax.legend(loc="lower left", fontsize=8, ncol=2)
+    fixed_layout(fig, left=0.8, right=0.2, bottom=0.6, top=0.4)
+    return fig, {"phase_deg": ph, "mag_db": mg, "omega": w, "markers": markers}
+
+
+def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
+             settings: ViewSettings | None = None, points_per_decade: int = 60):
+    """Closed-loop magnitude families (shaded envelope over members) against each spec bound.
+
+    One panel per spec; a spread spec gets its spread against the allowed spread and, with a
+    prefilter, the envelope of ``|F·T|`` against ``|T_U|`` and ``|T_L|``.
+
+    Returns
+    -------
+    fig, data : Figure, dict
+        ``data[spec name]``: ``omega``, ``max_db``, ``min_db``, ``bound_db`` (or ``allowed_db``).
+    """
+    st = resolve(spec, settings)
+    design = spec.validate_design(design)
+    panels = len(spec.specs) + (1 if prefilter is not None and "tracking" in st.nodes else 0)
+    cols = 2 if panels > 1 else 1
+    rows = (panels + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(6 * cols, 3.8 * rows), squeeze=False)
+    axes = axes.ravel()
+    data: dict = {}
+    k = 0
+    for item in spec.specs:
+        w = log_grid(item.omega.min, item.omega.max, points_per_decade)
+        f_db = db(frequency_response(spec, family, design, {"f": item.expr}, w)["f"])
+        hi, lo = f_db.max(axis=0), f_db.min(axis=0)
+        ax = axes[k]
+        k += 1
+        name = f"{item.label} {item.name}".strip()
+        if item.kind == "spread":
+            allowed = db(bound_response(spec, item.upper, w)) - db(bound_response(spec, item.lower, w))
+            ax.plot(w, hi - lo, "C0", lw=1.5, label="spread max−min |T| over members")
+            ax.plot(w, allowed, "r--", lw=1.5, label="allowed |T_U|/|T_L|")
+            ax.set_ylabel("spread (dB)")
+            data[item.name] = {"omega": w, "spread_db": hi - lo, "allowed_db": allowed, "max_db": hi, "min_db": lo}
+            if prefilter is not None and item is spec.specs[st.nodes.get("tracking", -1)]:
+                ax2 = axes[k]
+                k += 1
+                fdb = db(prefilter(1j * w))
+                ax2.fill_between(w, lo + fdb, hi + fdb, color="C0", alpha=0.35, label="|F·T| over members")
+                ax2.plot(w, db(bound_response(spec, item.upper, w)), "r--", label="|T_U|")
+                ax2.plot(w, db(bound_response(spec, item.lower, w)), "m--", label="|T_L|")
+                ax2.set_xscale("log")
+                ax2.set_xlabel("frequency ω (rad/s)")
+                ax2.set_ylabel("magnitude (dB)")
+                ax2.set_title(f"{item.label} absolute tracking with F = {prefilter.text()}", fontsize=9)
+                ax2.legend(fontsize=8)
+                data["absolute_tracking"] = {"omega": w, "max_db": hi + fdb, "min_db": lo + fdb}
+        else:
+            bound = db(bound_response(spec, item.bound, w))
+            ax.fill_between(w, lo, hi, color="C0", alpha=0.35, label=f"|{item.expr_name}| over {len(family)} members")
+            ax.plot(w, bound, "r--", lw=1.5, label=f"bound ({item.kind})")
+            ax.set_ylabel(f"|{item.expr_name}(jω)| (dB)")
+            data[item.name] = {"omega": w, "max_db": hi, "min_db": lo, "bound_db": bound}
+        ax.set_xscale("log")
+        ax.set_xlabel("frequency ω (rad/s)")
+        ax.set_title(name, fontsize=10)
+        ax.legend(fontsize=8)
+    for ax in axes[k:]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title)
+    fixed_layout(fig, left=0.8, right=0.2, bottom=0.55, top=0.7 if title else 0.4, wspace=0.85, hspace=0.85)
+    return fig, data
+
+
+def _legend(ax, loc: str) -> None:
+    """A legend, if anything on ``ax`` is labelled (a design without that response has none)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, loc=loc)
+
+
+def steps(spec: Spec, figures: dict, title: str = ""):
+    """Step responses, one column per design: reference step (with its prefilter) against the
+    T_L and T_U steps, and the unit disturbance step (the paper's Figs. 7, 8).
+
+    Parameters
+    ----------
+    figures : dict
+        Design name → :class:`~qftopt.views.timedomain.StepFigures`.
+    """
+    names = list(figures)
+    fig, axes = plt.subplots(2, len(names), figsize=(5.2 * len(names), 7), squeeze=False, sharey="row")
+    tmax = max(f.t[-1] for f in figures.values())
+    for j, name in enumerate(names):
+        f = figures[name]
+        ax = axes[0, j]
+        if f.reference is not None:
+            ax.fill_between(f.t, f.reference.min(axis=0), f.reference.max(axis=0), color="C0", alpha=0.35,
+                            label=f"F·T, {len(f.family)} members")
+            ax.plot(f.t, f.reference[0], "C0", lw=1, label="nominal member")
+        if f.y_upper is not None:
+            ax.plot(f.t, f.y_upper, "r--", lw=1.2, label="T_U step")
+            ax.plot(f.t, f.y_lower, "m--", lw=1.2, label="T_L step")
+        ax.set_xlim(0, min(tmax, 3.0))
+        ax.set_title(f"{name}: reference unit step", fontsize=10)
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel("position x_p (m per m of step)")
+        _legend(ax, loc="lower right")
+        ax = axes[1, j]
+        if f.disturbance is not None:
+            if len(f.family) <= 60:  # the oscillation of single members shows
+                ax.plot(f.t, 1e3 * f.disturbance[1:].T, color="C1", lw=0.5, alpha=0.5)
+                ax.plot([], [], color="C1", lw=0.5, label=f"{len(f.family)} members")
+            else:
+                ax.fill_between(f.t, 1e3 * f.disturbance.min(axis=0), 1e3 * f.disturbance.max(axis=0), color="C1",
+                                alpha=0.35, label=f"{len(f.family)} members")
+            ax.plot(f.t, 1e3 * f.disturbance[0], "k", lw=1.2, label="nominal member")
+            worst = np.nanmax(f.settling_time)
+            ax.axvline(worst, color="k", ls=":", label=f"2 % of peak after {worst:.2f} s (worst)")
+            ax.axvline(0.8, color="r", ls="--", lw=0.8, label="0.8 s (paper)")
+        ax.set_xlim(0, min(tmax, 3.0))
+        ax.set_title(f"{name}: unit disturbance step", fontsize=10)
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel("position x_p (mm per N)")
+        _legend(ax, loc="upper right")
+    if title:
+        fig.suptitle(title)
+    fixed_layout(fig, left=0.8, right=0.2, bottom=0.55, top=0.7 if title else 0.4, wspace=0.75, hspace=0.85)
+    return fig

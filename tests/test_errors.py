@@ -83,9 +83,15 @@ def test_unknown_name_lists_the_known_ones(raw):
 
 
 def test_expression_not_rational(raw):
-    raw["blocks"]["H"] = "K_PL*exp(-s*tau_HP)"
+    raw["blocks"]["H"] = "K_PL*sin(s*tau_HP)"
     err = load_error(raw)
     assert err.path == "blocks.H" and "rational" in str(err)
+
+
+def test_a_delay_may_not_depend_on_a_tunable(raw):
+    raw["blocks"]["H"] = "K_PL*exp(-s*tau_HP)"
+    err = load_error(raw)
+    assert err.path == "blocks.H" and "depends on the tunable(s) ['tau_HP']" in str(err)
 
 
 def test_design_value_outside_bounds(raw):

@@ -15,7 +15,7 @@ from qftopt.expressions import expr as ex
 from qftopt.errors import SpecError
 from qftopt.spec.members import Family
 from qftopt.spec.format import Spec
-from qftopt.expressions.zpk import ZpkOps, s_variable
+from qftopt.expressions.zpk import NotRational, ZpkOps, s_variable
 
 MAX_CHUNK_ELEMENTS = 16_384
 """Members × frequencies per chunk of :func:`frequency_response` (at least 8 members): the
@@ -145,21 +145,33 @@ def bound_response(spec: Spec, node: ex.Node, omega: np.ndarray) -> np.ndarray:
 
 
 def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
-                       nodes: Mapping[str, ex.Node]) -> dict:
+                       nodes: Mapping[str, ex.Node], rational_only: bool = True,
+                       pade_order: int | None = None) -> dict:
     """Exact zero/pole/gain forms of expressions for every member (batched).
+
+    Parameters
+    ----------
+    rational_only : bool
+        With ``False``, an expression without a zero/pole/gain form (a delayed loop closed,
+        ``L/(1 + L)`` with ``L = P·exp(-tau*s)``) maps to ``None`` instead of raising.
+    pade_order : int, optional
+        Replace every delay by its Padé model of this order (then every expression has a form).
 
     Returns
     -------
     dict
-        Key → :class:`~qftopt.expressions.zpk.Zpk` holding ``len(family)`` members.
+        Key → :class:`~qftopt.expressions.zpk.Zpk` holding ``len(family)`` members (a delay
+        that stays a factor is its ``delay``).
 
     Raises
     ------
     SpecError
-        If an expression divides by the zero function for some member.
+        If an expression divides by the zero function for some member, or a delay is negative.
+    NotRational
+        If ``rational_only`` and an expression has no zero/pole/gain form.
     """
     n = len(family)
-    ops = ZpkOps(n)
+    ops = ZpkOps(n, pade_order)
     cache: dict = {}
     subtrees: dict = {}
     keep = ex.shared_subtrees(nodes.values(), spec.blocks)
@@ -168,6 +180,12 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
     for key, node in nodes.items():
         try:
             out[key] = ops.lift(ex.evaluate(node, ops, leaf, subtrees, keep))
+        except NotRational as exc:
+            if "negative delay" in str(exc):
+                raise SpecError(f"{key}: {exc}", "blocks") from None
+            if rational_only:
+                raise
+            out[key] = None
         except ZeroDivisionError:
             raise SpecError(f"{key}: division by the zero function for some member; check the blocks",
                             "blocks") from None

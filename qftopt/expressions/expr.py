@@ -1,8 +1,9 @@
-"""The expression language: rational arithmetic on numbers, names and ``s``.
+"""The expression language: rational arithmetic on numbers, names and ``s``, and time delays.
 
 An expression such as ``"(Kp*s + Ki)/s"`` is parsed once with :mod:`ast` against a
 whitelist (numbers, names, ``+ - * /``, ``**`` with an integer exponent, unary ``+ -``,
-parentheses) into a small immutable tree. Nothing is ever passed to ``eval``.
+parentheses, and ``exp(-tau*s)``, a delay of ``tau`` seconds) into a small immutable tree.
+Nothing is ever passed to ``eval``.
 
 The tree is evaluated by interchangeable *backends*: an object with the methods of
 :class:`Ops`. Three are in the package:
@@ -66,7 +67,14 @@ class Pow:
     exponent: int
 
 
-Node = Num | Name | Bin | Neg | Pow
+@dataclass(frozen=True)
+class Exp:
+    """``exp(argument)``; the spec allows it only as a time delay ``exp(-tau*s)`` (:func:`delay_time`)."""
+
+    argument: Any
+
+
+Node = Num | Name | Bin | Neg | Pow | Exp
 
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 
@@ -144,6 +152,8 @@ def _intern(node: Node) -> Node:
         key = ("b", node.op, id(node.left), id(node.right))
     elif isinstance(node, Neg):
         key = ("u", id(node.operand))
+    elif isinstance(node, Exp):
+        key = ("e", id(node.argument))
     else:
         key = ("p", id(node.base), node.exponent)
     found = _INTERNED.get(key)
@@ -185,6 +195,13 @@ def _convert_raw(node: ast.AST, text: str, path: str, depth: int) -> Node:
         if abs(exponent.value) > 64:
             raise SpecError(f"in {text!r}: exponent {int(exponent.value)} is too large (at most 64)", path)
         return Pow(base, int(exponent.value))
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "exp"
+            and len(node.args) == 1 and not node.keywords):
+        argument = _convert(node.args[0], text, path, depth + 1)
+        if delay_time(argument) is None:
+            raise SpecError(f"in {text!r}: exp() is allowed only as a time delay exp(-tau*s), tau free of s",
+                            path)
+        return Exp(argument)
     what = type(node).__name__
     if isinstance(node, ast.Call):
         what = "a function call"
@@ -192,9 +209,63 @@ def _convert_raw(node: ast.AST, text: str, path: str, depth: int) -> Node:
         what = f"the operator {type(node.op).__name__}"
     raise SpecError(
         f"in {text!r}: {what} is not allowed; expressions are rational: numbers, names, s, "
-        "+ - * /, ** with an integer exponent, parentheses",
+        "+ - * /, ** with an integer exponent, parentheses, and delays exp(-tau*s)",
         path,
     )
+
+
+def _s_coefficient(node: Node) -> Node | None:
+    """``c`` with ``node`` structurally ``c·s`` and ``c`` free of ``s``, else ``None``."""
+    if isinstance(node, Name) and node.id == S:
+        return Num(1.0)
+    if isinstance(node, Neg):
+        inner = _s_coefficient(node.operand)
+        return None if inner is None else Neg(inner)
+    if isinstance(node, Bin) and node.op in "*/":
+        if node.op == "*" and S not in names(node.left):
+            inner = _s_coefficient(node.right)
+            return None if inner is None else Bin("*", node.left, inner)
+        if S not in names(node.right):
+            inner = _s_coefficient(node.left)
+            return None if inner is None else Bin(node.op, inner, node.right)
+    return None
+
+
+def delay_time(argument: Node) -> Node | None:
+    """The delay ``tau`` of ``exp(argument)`` when ``argument`` is ``-tau·s`` (``tau`` free of
+    ``s``, as a tree), else ``None``."""
+    c = _s_coefficient(argument)
+    return None if c is None else Neg(c)
+
+
+def delays(node: Node, blocks: Mapping[str, Node] | None = None) -> list:
+    """The delay nodes ``exp(-tau*s)`` of an expression (and of the blocks it names, if given),
+    each once."""
+    blocks = blocks or {}
+    seen: set[int] = set()
+    found = []
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if id(n) in seen:
+            continue
+        seen.add(id(n))
+        if isinstance(n, Exp):
+            found.append(n)
+        elif isinstance(n, Name) and n.id in blocks:
+            stack.append(blocks[n.id])
+        elif isinstance(n, Bin):
+            stack += [n.left, n.right]
+        elif isinstance(n, Neg):
+            stack.append(n.operand)
+        elif isinstance(n, Pow):
+            stack.append(n.base)
+    return found
+
+
+def has_delay(node: Node, blocks: Mapping[str, Node] | None = None) -> bool:
+    """Whether an expression (with the blocks it names) holds a delay ``exp(-tau*s)``."""
+    return bool(delays(node, blocks))
 
 
 def names(node: Node) -> set[str]:
@@ -207,6 +278,8 @@ def names(node: Node) -> set[str]:
         return names(node.operand)
     if isinstance(node, Pow):
         return names(node.base)
+    if isinstance(node, Exp):
+        return names(node.argument)
     return set()
 
 
@@ -222,6 +295,8 @@ def substitute(node: Node, definitions: Mapping[str, Node]) -> Node:
         return Neg(substitute(node.operand, definitions))
     if isinstance(node, Pow):
         return Pow(substitute(node.base, definitions), node.exponent)
+    if isinstance(node, Exp):
+        return Exp(substitute(node.argument, definitions))
     return node
 
 
@@ -235,6 +310,8 @@ def to_text(node: Node) -> str:
         return f"(-{to_text(node.operand)})"
     if isinstance(node, Pow):
         return f"({to_text(node.base)})**{node.exponent}"
+    if isinstance(node, Exp):
+        return f"exp({to_text(node.argument)})"
     return f"({to_text(node.left)} {node.op} {to_text(node.right)})"
 
 
@@ -267,6 +344,10 @@ class Ops:
 
     def neg(self, a: Any) -> Any:  # pragma: no cover - interface
         """``-a``."""
+        raise NotImplementedError
+
+    def exp(self, a: Any) -> Any:  # pragma: no cover - interface
+        """``exp(a)``, ``a`` being ``-tau·s`` (a delay)."""
         raise NotImplementedError
 
     def power(self, a: Any, n: int) -> Any:
@@ -330,6 +411,8 @@ def _shared_subtrees(roots: list, blocks: Mapping[str, Node]) -> set[int]:
             stack.append(node.operand)
         elif isinstance(node, Pow):
             stack.append(node.base)
+        elif isinstance(node, Exp):
+            stack.append(node.argument)
     return shared
 
 
@@ -362,6 +445,8 @@ def evaluate(node: Node, ops: Ops, leaf: Callable[[str], Any], cache: dict | Non
         out = ops.neg(evaluate(node.operand, ops, leaf, cache, keep))
     elif isinstance(node, Pow):
         out = ops.power(evaluate(node.base, ops, leaf, cache, keep), node.exponent)
+    elif isinstance(node, Exp):
+        out = ops.exp(evaluate(node.argument, ops, leaf, cache, keep))
     else:
         a = evaluate(node.left, ops, leaf, cache, keep)
         b = evaluate(node.right, ops, leaf, cache, keep)
@@ -398,6 +483,9 @@ class NumpyOps(Ops):
             if n < 0:
                 return np.divide(1.0, np.power(a, -n))
             return np.power(a, n)
+
+    def exp(self, a):
+        return np.exp(a)
 
 
 NUMPY = NumpyOps()

@@ -8,6 +8,12 @@ are bit-for-bit equal and cancel (a tight relative tolerance, :data:`MATCH_RTOL`
 roots that agree to about 1e-9). With Cp1 = Cp2 = 0 the paper's factors ``V·s`` have roots
 exactly 0.0 and cancel.
 
+A delay ``exp(-tau*s)`` is carried exactly as a per-member factor ``e^{-delay·s}`` as long
+as the algebra keeps it a factor (``C·P`` with a delayed plant); a sum of terms with
+different delays (``1 + L`` of a delayed loop) has no zero/pole/gain form and raises
+:class:`NotRational`, unless the backend is asked for a Padé model of the delays
+(``ZpkOps(n, pade_order=N)``, for step responses and the optimizer's stability model).
+
 A :class:`Zpk` holds ``n`` members at once: gains of shape ``(n,)`` and roots of shape
 ``(n, r)``, with ``nan`` marking a root a member does not have (after cancellations the
 members' root counts may differ). All operations are vectorized over members; polynomial
@@ -32,8 +38,12 @@ BLOCK_ELEMENTS = 50_000
 the CPU cache, about 3× faster than whole-array passes on the paper's 4033 × 801 grid."""
 
 
+class NotRational(ValueError):
+    """The expression has no zero/pole/gain form (a sum of differently delayed terms)."""
+
+
 class Zpk:
-    """Rational functions ``k · Π(s - z) / Π(s - p)`` for ``n`` members.
+    """Rational functions ``k · Π(s - z) / Π(s - p)``, times ``e^{-delay·s}``, for ``n`` members.
 
     Parameters
     ----------
@@ -41,17 +51,30 @@ class Zpk:
         Gains (ratio of leading coefficients); 0 for the zero function.
     zeros, poles : array, shape (n, r)
         Complex roots; ``nan`` where a member has fewer roots.
+    delay : array, shape (n,), optional
+        Time delay of each member (s); 0 by default.
     """
 
-    __slots__ = ("k", "zeros", "poles", "_groups", "_magnitude")
+    __slots__ = ("k", "zeros", "poles", "delay", "_groups", "_magnitude")
 
-    def __init__(self, k, zeros, poles):
+    def __init__(self, k, zeros, poles, delay=None):
         self.k = np.asarray(k, dtype=float)
         self.zeros = _compact(np.asarray(zeros, dtype=complex).reshape(len(self.k), -1))
         self.poles = _compact(np.asarray(poles, dtype=complex).reshape(len(self.k), -1))
+        self.delay = np.zeros(len(self.k)) if delay is None else np.broadcast_to(
+            np.asarray(delay, dtype=float), self.k.shape)
 
     def __len__(self) -> int:
         return len(self.k)
+
+    @property
+    def delayed(self) -> bool:
+        """Whether any member has a nonzero delay."""
+        return bool(np.any(self.delay != 0))
+
+    def take(self, rows) -> "Zpk":
+        """The members ``rows`` (an index array or a slice)."""
+        return Zpk(self.k[rows], self.zeros[rows], self.poles[rows], self.delay[rows])
 
     def groups(self) -> list:
         """Members grouped by which roots they have: ``[(rows, zeros, poles), ...]``.
@@ -96,6 +119,8 @@ class Zpk:
         for r, zeros, poles in self.blocks(len(s)):
             acc = np.empty((len(r), len(s)), dtype=complex)
             acc[:] = self.k[r, None]
+            if self.delay[r].any():
+                acc *= np.exp(-self.delay[r, None] * s[None, :])
             with np.errstate(all="ignore"):
                 out[r] = _fold_complex(acc, zeros, poles, s[None, :])
         return out
@@ -260,8 +285,24 @@ class ZpkOps(Ops):
     Names must evaluate to arrays of shape ``(n,)`` or ``(n, 1)``, floats, or ``Zpk``.
     """
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, pade_order: int | None = None):
         self.n = n
+        self.pade_order = pade_order
+
+    def exp(self, a) -> Zpk:
+        """``exp(-tau·s)``: the delay as a factor, or its Padé model with ``pade_order``."""
+        a = self.lift(a)
+        present = ~np.isnan(a.zeros)
+        linear = (a.k == 0) | ((present.sum(axis=1) == 1) & np.all(np.where(present, a.zeros == 0, True), axis=1))
+        if a.poles.shape[1] or a.delayed or not np.all(linear):
+            raise NotRational("exp() of something other than -tau*s")
+        tau = np.where(a.k == 0, 0.0, -a.k)
+        if np.any(tau < 0):
+            raise NotRational(f"a negative delay ({tau.min():g} s): exp(-tau*s) needs tau >= 0")
+        if self.pade_order is None:
+            empty = np.zeros((self.n, 0), dtype=complex)
+            return Zpk(np.ones(self.n), empty, empty, tau)
+        return pade(tau, self.pade_order)
 
     def const(self, value) -> Zpk:
         k = np.broadcast_to(np.asarray(value, dtype=float).reshape(-1), (self.n,))
@@ -274,22 +315,23 @@ class ZpkOps(Ops):
 
     def mul(self, a, b) -> Zpk:
         a, b = self.lift(a), self.lift(b)
+        delay = a.delay + b.delay
         if a.zeros.shape[1] + a.poles.shape[1] == 0:
-            return Zpk(a.k * b.k, b.zeros, b.poles)
+            return Zpk(a.k * b.k, b.zeros, b.poles, delay)
         if b.zeros.shape[1] + b.poles.shape[1] == 0:
-            return Zpk(a.k * b.k, a.zeros, a.poles)
+            return Zpk(a.k * b.k, a.zeros, a.poles, delay)
         z, p = _cancel(np.concatenate([a.zeros, b.zeros], axis=1), np.concatenate([a.poles, b.poles], axis=1))
-        return Zpk(a.k * b.k, z, p)
+        return Zpk(a.k * b.k, z, p, delay)
 
     def div(self, a, b) -> Zpk:
         a, b = self.lift(a), self.lift(b)
         if np.any(b.k == 0):
             raise ZeroDivisionError("division by the zero function")
-        return self.mul(a, Zpk(1.0 / b.k, b.poles, b.zeros))
+        return self.mul(a, Zpk(1.0 / b.k, b.poles, b.zeros, -b.delay))
 
     def neg(self, a) -> Zpk:
         a = self.lift(a)
-        return Zpk(-a.k, a.zeros, a.poles)
+        return Zpk(-a.k, a.zeros, a.poles, a.delay)
 
     def add(self, a, b) -> Zpk:
         a, b = self.lift(a), self.lift(b)
@@ -297,6 +339,9 @@ class ZpkOps(Ops):
             return b
         if np.all(b.k == 0):
             return a
+        delay = np.where(a.k == 0, b.delay, a.delay)
+        if np.any((a.k != 0) & (b.k != 0) & (a.delay != b.delay)):
+            raise NotRational("a sum of terms with different delays has no zero/pole/gain form")
         only_b, only_a = _cancel(b.poles, a.poles)  # b's poles not in a; a's poles not in b
         den = np.concatenate([a.poles, only_b], axis=1)
         with np.errstate(over="ignore", invalid="ignore"):  # overflow: roots_batched raises on it
@@ -306,10 +351,31 @@ class ZpkOps(Ops):
             num = _pad_left(num_a, width) + _pad_left(num_b, width)
         lead, zeros = roots_batched(num)
         z, p = _cancel(zeros, den)
-        return Zpk(lead, z, p)
+        return Zpk(lead, z, p, delay)
 
     def sub(self, a, b) -> Zpk:
         return self.add(a, self.neg(b))
+
+
+def pade(tau: np.ndarray, order: int) -> Zpk:
+    """The ``[order/order]`` Padé model of ``exp(-tau·s)`` for each member's ``tau`` (s).
+
+    The roots of python-control's ``pade(1, order)`` scaled by ``1/tau``: poles in the left
+    half plane, zeros their mirror images, gain ``(-1)^order``; 1 where ``tau`` is 0.
+    """
+    import control
+
+    tau = np.asarray(tau, dtype=float)
+    num, den = control.pade(1.0, order)
+    z1, p1 = np.roots(num), np.roots(den)
+    k1 = num[0] / den[0]
+    n = len(tau)
+    zeros = np.full((n, len(z1)), np.nan, dtype=complex)
+    poles = np.full((n, len(p1)), np.nan, dtype=complex)
+    on = tau > 0
+    zeros[on] = z1[None, :] / tau[on, None]
+    poles[on] = p1[None, :] / tau[on, None]
+    return Zpk(np.where(on, k1, 1.0), zeros, poles)
 
 
 def s_variable(n: int) -> Zpk:
@@ -324,7 +390,8 @@ def concat(parts: list) -> Zpk:
         return np.concatenate([np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=np.nan)
                                for a in arrays], axis=0)
 
-    return Zpk(np.concatenate([p.k for p in parts]), pad([p.zeros for p in parts]), pad([p.poles for p in parts]))
+    return Zpk(np.concatenate([p.k for p in parts]), pad([p.zeros for p in parts]), pad([p.poles for p in parts]),
+               np.concatenate([p.delay for p in parts]))
 
 
 def magnitude_db(tf: Zpk, omega: np.ndarray) -> np.ndarray:

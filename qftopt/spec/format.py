@@ -477,6 +477,7 @@ def _build(data: Mapping, file: str) -> Spec:
     for key, text in loop_text.items():
         loop[key] = ex.parse(text, f"loop.{key}")
         _known_names(loop[key], known, f"loop.{key}")
+        _check_delays(loop[key], blocks, tunables, f"loop.{key}")
     specs = _spec_items(data.get("specs"), known, blocks, tunables, loop_text)
     objective_text = data.get("objective")
     objective = ex.parse(objective_text, "objective")
@@ -697,7 +698,18 @@ def _blocks(data: Any, parameters: dict, tunables: dict) -> tuple[dict, dict]:
             raise SpecError(f"unknown name(s) {sorted(unknown)}; known: {', '.join(sorted(known - {ex.S}))}, s",
                             f"blocks.{name}")
     _check_acyclic({n: ex.names(b) & set(blocks) for n, b in blocks.items()}, "blocks")
+    for name, node in blocks.items():
+        _check_delays(node, blocks, tunables, f"blocks.{name}")
     return blocks, text
+
+
+def _check_delays(node, blocks: dict, tunables: Mapping, path: str) -> None:
+    """A delay ``exp(-tau*s)`` may depend on parameters, not on tunables (not through blocks either)."""
+    for d in ex.delays(node):
+        tuned = _transitive_names(ex.delay_time(d.argument), blocks) & set(tunables)
+        if tuned:
+            raise SpecError(f"the delay {ex.to_text(d)} depends on the tunable(s) {sorted(tuned)}; a delay "
+                            "may depend on parameters only", path)
 
 
 def _frequency_range(data: Any, path: str) -> FrequencyRange:
@@ -760,6 +772,7 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
             raise SpecError(f"expected one of {', '.join(ALL_SPEC_KINDS)}, got {kind!r}{hint}", f"{path}.kind")
         node = ex.parse(item["expr"], f"{path}.expr")
         _known_names(node, known, f"{path}.expr")
+        _check_delays(node, blocks, tunables, f"{path}.expr")
         bounds = {}
         needed = ("bound",) if kind in ("upper", "lower") else ("upper", "lower")
         for key in ("bound", "upper", "lower"):
@@ -774,6 +787,8 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
             if bad:
                 raise SpecError(f"a bound may use s and numbers (or a block of those) only; unknown or not "
                                 f"allowed: {sorted(bad)}", f"{path}.{key}")
+            if ex.has_delay(b, blocks):
+                raise SpecError("a bound must be rational in s (no delay exp(-tau*s))", f"{path}.{key}")
             _check_proper(b, blocks, f"{path}.{key}")
             bounds[key] = b
         omega = _frequency_range(item["omega"], f"{path}.omega")

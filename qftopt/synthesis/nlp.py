@@ -149,6 +149,8 @@ class SpecModel:
             return self.depends(node.left) or self.depends(node.right)
         if isinstance(node, ex.Neg):
             return self.depends(node.operand)
+        if isinstance(node, ex.Exp):
+            return self.depends(node.argument)
         return self.depends(node.base)
 
     def _collect(self, node, seen: set) -> None:

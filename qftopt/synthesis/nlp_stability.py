@@ -41,6 +41,11 @@ from qftopt.expressions import expr as ex
 from qftopt.spec.members import Family
 from qftopt.expressions.zpk import MATCH_RTOL, _poly, roots_batched
 
+PADE_ORDER = 4
+"""Order of the Padé model of each delay ``exp(-tau*s)`` in the stability constraints only (the
+checker judges the exact loop). With order 4, ``K·exp(-s)/s`` closes stable up to
+K = 1.5707985 against the exact π/2 (relative error 1.4e-6; order 3: 1.4e-4)."""
+
 FLOOR = 1e-3
 """Root magnitudes below ``FLOOR·ω₀`` are raised to it when computing the row scales."""
 
@@ -129,6 +134,8 @@ class FactoredEvaluator:
             out = _Rat(-a.c, a.exps)
         elif isinstance(node, ex.Pow):
             out = self._power(self(node.base), node.exponent)
+        elif isinstance(node, ex.Exp):
+            out = self._pade(self(node.argument))
         elif node.op in ("*", "/"):
             a, b = self(node.left), self(node.right)
             sign = 1 if node.op == "*" else -1
@@ -150,6 +157,23 @@ class FactoredEvaluator:
         if name in self.params:
             return _Rat(self.params[name])
         return self(self.spec.blocks[name])
+
+    def _pade(self, a: _Rat) -> _Rat:
+        """The Padé model (:data:`PADE_ORDER`) of ``exp(a)``, ``a = -tau·s``: two new factors."""
+        import control
+
+        if a.exps != {0: 1}:
+            raise ValueError("exp() of something other than -tau*s")
+        tau = -a.c
+        num, den = control.pade(1.0, PADE_ORDER)
+        num = np.r_[np.zeros(len(den) - len(num)), num][::-1] / den[-1]  # ascending powers, constant 1
+        den = np.asarray(den)[::-1] / den[-1]
+        keys = []
+        for coeffs in (num, den):
+            key = len(self.polys)
+            self.polys[key] = [ca.SX(float(c)) * tau ** j for j, c in enumerate(coeffs)]
+            keys.append(key)
+        return _Rat(ca.SX(1), {keys[0]: 1, keys[1]: -1})
 
     def _power(self, a: _Rat, n: int) -> _Rat:
         c = a.c ** n if n >= 0 else 1 / (a.c ** (-n))

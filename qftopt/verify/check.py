@@ -286,6 +286,19 @@ class _Evaluator:
             return ext.fmin - bound, ext.imin, None
         return bound - (ext.fmax - ext.fmin), ext.imax, ext.imin
 
+    def margin_function(self, item: SpecItem, tf, family: Family):
+        """``omega → (margin, hi, lo)`` over the members: from their exact forms ``tf``, or by
+        evaluating the expression directly when it has none (``tf`` is ``None``: a delayed loop
+        closed)."""
+        if tf is not None:
+            return lambda omega: self.margin_at(item, tf, omega)
+
+        def direct(omega):
+            ext = self.extremes(family, omega, {item.expr_name: item.expr})[item.expr_name]
+            return self.margin(item, self.bound_db(item, omega), ext)
+
+        return direct
+
     def margin_at(self, item: SpecItem, tf, omega: np.ndarray) -> tuple:
         """:meth:`margin` of one spec at ``omega`` from the members' exact forms ``tf``."""
         ext = None
@@ -354,16 +367,17 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                 dense.add(extra, offset=len(family))
                 family = mem.concat([family, extra])
         describe = _describer(spec, family)
-        tfs = {name: zpk_concat(parts) for name, parts in dense.tfs.items()}
+        tfs = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
         results = []
         for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
-            results.append(_refine(ev, item, tfs[item.expr_name], margin, hi, lo, omega, describe,
-                                   settings.tolerance_db))
+            results.append(_refine(item, ev.margin_function(item, tfs[item.expr_name], family), margin, hi, lo,
+                                   omega, describe, settings.tolerance_db))
         closed_loops = {item.expr_name: item.expr for item in spec.specs}
         stability = check_stability(spec, family, design, closed_loops, describe, tfs)
         verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
         for item, r in zip(spec.specs, results):
-            _design_frequency_margin(ev, item, tfs[item.expr_name], r, describe, settings.tolerance_db)
+            _design_frequency_margin(item, ev.margin_function(item, tfs[item.expr_name], family), r, describe,
+                                     settings.tolerance_db)
         margins = None
         if margin_job is not None:
             # the search's members are judged apart and merged, so the result cannot depend on timing
@@ -429,11 +443,14 @@ def _merge_margins(a: MarginResult, b: MarginResult) -> MarginResult:
     )
 
 
-def _design_frequency_margin(ev, item: SpecItem, tf, result: SpecResult, describe, tol: float) -> None:
-    """Fill in the design-frequency view of one spec: the same members, its design frequencies only."""
+def _design_frequency_margin(item: SpecItem, margin_at, result: SpecResult, describe, tol: float) -> None:
+    """Fill in the design-frequency view of one spec: the same members, its design frequencies only.
+
+    ``margin_at(omega)`` gives the worst margin over the members at ``omega`` and the binding
+    members (:meth:`_Evaluator.margin_at`)."""
     w = np.asarray(item.design_frequencies if item.design_frequencies is not None else item.omega.grid(),
                    dtype=float)
-    margin, hi, lo = ev.margin_at(item, tf, w)
+    margin, hi, lo = margin_at(w)
     i = int(np.argmin(margin))
     order = np.argsort(margin, kind="stable")
     result.design_frequency_critical = [
@@ -477,7 +494,7 @@ def _zpk_rows(tf: Zpk, start: int, stop: int) -> Zpk:
     its cached root layouts serve repeated evaluations, e.g. the refinement's)."""
     if start == 0 and stop >= len(tf):
         return tf
-    return Zpk(tf.k[start:stop], tf.zeros[start:stop], tf.poles[start:stop])
+    return tf.take(slice(start, stop))
 
 
 class _Dense:
@@ -503,7 +520,7 @@ class _Dense:
         exprs = {}
         for item in self.spec.specs:
             exprs.setdefault(item.expr_name, item.expr)
-        tfs = transfer_functions(self.spec, family, self.ev.design, exprs)  # roots only: small
+        tfs = transfer_functions(self.spec, family, self.ev.design, exprs, rational_only=False)  # roots: small
         for name, tf in tfs.items():
             self.tfs.setdefault(name, []).append(tf)
         n = len(family)
@@ -511,10 +528,10 @@ class _Dense:
         for name, omega in self.union.items():
             tf = tfs[name]
             chunks = _chunks(n, len(omega))
-            gap = gaps[name]
+            gap = gaps.get(name, 0.0)
             self.zpk_gap_db = max(self.zpk_gap_db, gap)
-            use_direct = not gap <= ZPK_AGREEMENT_DB
-            self.direct_fallback |= use_direct
+            use_direct = tf is None or not gap <= ZPK_AGREEMENT_DB
+            self.direct_fallback |= use_direct and tf is not None
             # pass 2: the dense grid, chunk by chunk, folded into the per-frequency extremes
             for start, stop in chunks:
                 sub = family.take(np.arange(start, stop))
@@ -548,7 +565,8 @@ class _Dense:
         """
         grids: dict = {}
         for name, omega in self.union.items():
-            grids.setdefault(omega.tobytes(), (omega, []))[1].append(name)
+            if tfs[name] is not None:
+                grids.setdefault(omega.tobytes(), (omega, []))[1].append(name)
         gaps = {}
         for omega, names in grids.values():
             probe = np.unique(np.r_[np.arange(0, len(omega), 8), len(omega) - 1])
@@ -596,8 +614,10 @@ def _local_minima(margin: np.ndarray, count: int) -> list[int]:
     return chosen
 
 
-def _refine(ev, item, tf, margin, hi, lo, omega, describe, tol) -> SpecResult:
-    """Refine the local worst points between grid points; build the spec's result."""
+def _refine(item, margin_at, margin, hi, lo, omega, describe, tol) -> SpecResult:
+    """Refine the local worst points between grid points; build the spec's result.
+
+    ``margin_at(omega)`` as in :func:`_design_frequency_margin`."""
     points = []
     for i in _local_minima(margin, CRITICAL_POINTS):
         w_best, m_best, h, l = omega[i], float(margin[i]), int(hi[i]), (None if lo is None else int(lo[i]))
@@ -605,12 +625,12 @@ def _refine(ev, item, tf, margin, hi, lo, omega, describe, tol) -> SpecResult:
             a, b = np.log10(omega[i - 1]), np.log10(omega[i + 1])
 
             def at(logw: float) -> float:
-                return float(ev.margin_at(item, tf, np.array([10.0 ** logw]))[0][0])
+                return float(margin_at(np.array([10.0 ** logw]))[0][0])
 
             res = minimize_scalar(at, bounds=(a, b), method="bounded", options={"xatol": 1e-7})
             if res.fun < m_best:
                 w = np.array([10.0 ** res.x])
-                mm, hh, ll = ev.margin_at(item, tf, w)
+                mm, hh, ll = margin_at(w)
                 w_best, m_best, h = float(w[0]), float(mm[0]), int(hh[0])
                 l = None if ll is None else int(ll[0])
         points.append(CriticalPoint(float(w_best), m_best, describe(h), None if l is None else describe(l)))

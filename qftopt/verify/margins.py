@@ -68,6 +68,7 @@ class _Rows:
 
     def __init__(self, tf: Zpk, rows: np.ndarray):
         self.k = tf.k[rows]
+        self.delay = tf.delay[rows]
         self.z, self.p = tf.zeros[rows], tf.poles[rows]
         self.z_absent, self.p_absent = np.isnan(self.z), np.isnan(self.p)
         self.z, self.p = np.nan_to_num(self.z), np.nan_to_num(self.p)
@@ -75,7 +76,7 @@ class _Rows:
     def take(self, rows: np.ndarray) -> "_Rows":
         """The rows ``rows`` only."""
         out = _Rows.__new__(_Rows)
-        out.k, out.z, out.p = self.k[rows], self.z[rows], self.p[rows]
+        out.k, out.z, out.p, out.delay = self.k[rows], self.z[rows], self.p[rows], self.delay[rows]
         out.z_absent, out.p_absent = self.z_absent[rows], self.p_absent[rows]
         return out
 
@@ -84,7 +85,7 @@ class _Rows:
         num = np.prod(np.where(self.z_absent, 1.0, s[:, None] - self.z), axis=1)
         den = np.prod(np.where(self.p_absent, 1.0, s[:, None] - self.p), axis=1)
         with np.errstate(all="ignore"):
-            return self.k * num / den
+            return self.k * num / den * np.exp(-self.delay * s)
 
 
 def member_margins(tf: Zpk) -> tuple:
@@ -111,7 +112,7 @@ def member_margins(tf: Zpk) -> tuple:
     chunk = max(1, 200_000 // len(logw))
     for start in range(0, n, chunk):
         rows = np.arange(start, min(n, start + chunk))
-        L = Zpk(tf.k[rows], tf.zeros[rows], tf.poles[rows])(1j * 10.0 ** logw)
+        L = tf.take(rows)(1j * 10.0 ** logw)
         finite = np.isfinite(L)
         with np.errstate(all="ignore"):
             g = np.sign(_squared_modulus_minus_one(L))

@@ -1,10 +1,19 @@
-"""Closed-loop stability of members: exact poles, cross-checked by the argument principle.
+"""Closed-loop stability of members: exact poles, cross-checked by the argument principle;
+the Nyquist criterion on the loop where a delay leaves no finite pole list.
 
 The poles come from :mod:`qftopt.expressions.zpk` (exact common factors cancelled). The cross-check
 counts ``P_R - Z_R`` (right-half-plane poles minus zeros) from the frequency response alone:
 along ``s = jω``, ``Δarg f = π·[(n_z - n_p) + 2·(P_R - Z_R)]`` with ``n_z - n_p`` read off the
 high-frequency slope, after dividing out the ``s^k`` factor at the origin. The two counts must
 agree; a disagreement is reported, never hidden.
+
+A closed loop with a delay, ``L/(1 + L)`` with ``L = P·exp(-tau*s)``, has infinitely many
+poles. Its stability is decided by the Nyquist criterion on the spec's ``loop.L``:
+``Z_R(1 + L) = P_R(L) − (2Δ/π − k)/2``, with ``P_R(L)`` the right-half-plane poles of ``L``
+(exact: the delay is a factor of its zero/pole/gain form), ``k`` its poles at the origin and
+``Δ`` the phase change of ``1 + L`` along ``s = jω``, ``ω`` from three decades below the
+loop's smallest root up to where ``|L| < 1/2`` for good (the tail then turns ``1 + L`` by its
+principal argument to 1). See :func:`nyquist_loop`.
 """
 
 from __future__ import annotations
@@ -13,6 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from qftopt.errors import SpecError
+from qftopt.expressions.zpk import NotRational, Zpk
 from qftopt.spec.members import Family
 from qftopt.evaluate.response import frequency_response, transfer_functions
 from qftopt.spec.format import Spec
@@ -56,7 +67,10 @@ class StabilityResult:
     disagreements : list of dict
         Members where the two counts differ (up to 10).
     nyquist_skipped : int
-        Members where the count does not apply (roots on the imaginary axis).
+        Members where the count does not apply (roots on the imaginary axis, or a delay).
+    method : str
+        What decided: ``"poles"`` (exact closed-loop poles), or ``"nyquist"`` (the Nyquist
+        criterion on ``loop.L``, for closed loops with a delay), or ``"poles and nyquist"``.
     """
 
     stable: bool
@@ -68,6 +82,7 @@ class StabilityResult:
     nyquist_agrees: bool = True
     disagreements: list = field(default_factory=list)
     nyquist_skipped: int = 0
+    method: str = "poles"
 
 
 def _on_axis(roots: np.ndarray) -> np.ndarray:
@@ -89,9 +104,14 @@ def check_stability(spec: Spec, family: Family, design: dict, nodes: dict, descr
         The exact forms of ``nodes`` for ``family`` if already computed.
     """
     n = len(family)
-    tfs = tfs if tfs is not None else transfer_functions(spec, family, design, nodes)
+    tfs = tfs if tfs is not None else transfer_functions(spec, family, design, nodes, rational_only=False)
     result = StabilityResult(stable=True, functions=list(nodes), members_checked=n)
     bad_any = np.zeros(n, dtype=bool)
+    delayed = [name for name, tf in tfs.items() if tf is None]
+    tfs = {name: tf for name, tf in tfs.items() if tf is not None}
+    if delayed:
+        result.method = "poles and nyquist" if tfs else "nyquist"
+        bad_any |= nyquist_loop(spec, family, design, describe, result, delayed)
     for name, tf in tfs.items():
         poles = tf.poles
         re = np.where(np.isnan(poles), -np.inf, poles.real)
@@ -104,7 +124,8 @@ def check_stability(spec: Spec, family: Family, design: dict, nodes: dict, descr
                 {"member": describe(int(i)), "function": name, "max_real_pole": float(max_re[i])}
             )
         bad_any |= unstable
-    _nyquist(spec, family, design, nodes, tfs, result, describe)
+    if tfs:
+        _nyquist(spec, family, design, nodes, tfs, result, describe)
     result.unstable_count = int(bad_any.sum())
     result.stable = not bad_any.any()
     return result
@@ -135,7 +156,7 @@ def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> 
     todo, k_origin, count_zpk = {}, {}, {}
     for name, tf in tfs.items():
         zeros, poles = tf.zeros, tf.poles
-        applicable = _applicable_mask(tf)
+        applicable = _applicable_mask(tf) & (tf.delay == 0)
         result.nyquist_skipped += int((~applicable).sum())
         k_origin[name] = (zeros == 0).sum(axis=1) - (poles == 0).sum(axis=1)
         count_zpk[name] = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - (
@@ -151,7 +172,12 @@ def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> 
         for name in tfs:
             mine = todo[name][part]
             f = resp[name][mine]
-            delta = _phase_change(spec, sub.take(np.flatnonzero(mine)), design, name, nodes[name], omega, f)
+            members = sub.take(np.flatnonzero(mine))
+
+            def evaluate(rows, w, members=members, name=name):
+                return frequency_response(spec, members.take(rows), design, {name: nodes[name]}, w)[name]
+
+            delta = _phase_change(evaluate, omega, f)
             count_freq[name][part[mine]] = _count(f, omega, delta, k_origin[name][part[mine]])
     for name in tfs:
         differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & todo[name])
@@ -170,8 +196,11 @@ def _wrapped_steps(phase: np.ndarray) -> np.ndarray:
     return (np.diff(phase, axis=-1) + np.pi) % (2 * np.pi) - np.pi
 
 
-def _phase_change(spec, sub, design, name, node, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
+def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
     """Total phase change (rad) of each row of ``f`` along ``omega``, resolved locally.
+
+    ``evaluate(rows, w)`` gives the function of the rows ``rows`` at their own frequencies
+    ``w`` (shape ``(len(rows), points)``).
 
     Each step of the sweep is read as the wrapped increment; a step of π/4 or more may hide
     a full turn, so its interval is split into :data:`SUBDIVISIONS` (log-spaced, evaluated at
@@ -194,7 +223,7 @@ def _phase_change(spec, sub, design, name, node, omega: np.ndarray, f: np.ndarra
         for start in range(0, len(rows), chunk):
             sl = slice(start, start + chunk)
             w = 10.0 ** (a[sl, None] + (b[sl] - a[sl])[:, None] * t[None, :])
-            inner[sl] = frequency_response(spec, sub.take(rows[sl]), design, {name: node}, w)[name]
+            inner[sl] = evaluate(rows[sl], w)
         seq = np.concatenate([fa[:, None], inner, fb[:, None]], axis=1)
         parts = _wrapped_steps(np.angle(seq))
         last = level == REFINE_LEVELS - 1
@@ -229,3 +258,111 @@ def _count(f: np.ndarray, omega: np.ndarray, delta: np.ndarray, k_origin: np.nda
         y = np.log10(np.abs(f[:, top]))
     slope = (y @ x) / (x @ x) - k_origin
     return np.round((2 * delta / np.pi - np.round(slope)) / 2).astype(int)
+
+
+NYQUIST_TAIL = 0.5
+"""Above the last frequency where ``|L| ≥ NYQUIST_TAIL``, ``1 + L`` cannot circle the origin:
+its argument is within ±30° (arcsin 0.5)."""
+
+NYQUIST_PPD = 20
+"""Points per decade of the loop's Nyquist sweep (besides the delay's linear spacing)."""
+
+NYQUIST_MAX_POINTS = 200_000
+"""The delay's linear spacing is capped at this many points (``ω_max·tau ≤ 80 000 rad``)."""
+
+
+def nyquist_loop(spec, family: Family, design: dict, describe, result: StabilityResult,
+                 functions: list) -> np.ndarray:
+    """Stability of ``1 + L`` for every member by the Nyquist criterion; the unstable ones.
+
+    ``L`` (the spec's ``loop.L``) must have a zero/pole/gain form with its delay as a factor.
+    The sweep is logarithmic (:data:`NYQUIST_PPD`) and, for a delayed member, also linear with
+    steps of ``π/(8·tau)`` (the delay turns by at most π/8 between points), up to the last
+    frequency with ``|L| ≥ 1/2``; steps of π/4 or more are subdivided as in :func:`_phase_change`.
+
+    Returns
+    -------
+    array of bool
+        The members whose ``1 + L`` has zeros in the closed right half plane (or that the
+        criterion cannot decide: a jω-axis pole of ``L`` off the origin, or a delayed ``L``
+        that is not strictly proper), recorded in ``result``.
+    """
+    if "L" not in spec.loop:
+        raise SpecError(f"{', '.join(functions)}: a closed loop with a delay has no finite pole list; give "
+                        "loop.L so that stability is decided by the Nyquist criterion on L", "loop")
+    try:
+        tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
+    except NotRational:
+        raise SpecError("L must be a rational function times a delay for the Nyquist criterion (a sum of "
+                        "differently delayed terms has no zero/pole/gain form)", "loop.L") from None
+    n = len(family)
+    bad = np.zeros(n, dtype=bool)
+    zeros, poles = tf.zeros, tf.poles
+    at_origin = (poles == 0).sum(axis=1) - (zeros == 0).sum(axis=1)
+    k = np.maximum(at_origin, 0)
+    axis = _on_axis(poles) & (poles != 0)
+    p_rhp = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - 0
+    p_rhp -= (axis & (np.nan_to_num(poles.real, nan=-1.0) > 0)).sum(axis=1)
+    order = (~np.isnan(poles)).sum(axis=1) - (~np.isnan(zeros)).sum(axis=1)
+    # a biproper delayed L is decidable when |L(j∞)| = |k| < 1/2: 1 + L then stays in the
+    # disc of radius 1/2 about 1 at high frequency (the neutral root chains lie left of the axis)
+    undecided = axis.any(axis=1) | ((tf.delay > 0) & (order == 0) & ~(np.abs(tf.k) < NYQUIST_TAIL)) | (
+        (order < 0) & (tf.k != 0))
+    zero_rhp = np.zeros(n, dtype=int)
+    for i in range(n):
+        if undecided[i] or tf.k[i] == 0:
+            continue
+        zero_rhp[i] = _nyquist_member(tf.take([i]), int(k[i]), int(p_rhp[i]), result, describe, i)
+    for i in np.flatnonzero(undecided):
+        result.nyquist_skipped += 1
+    bad = (zero_rhp != 0) | undecided
+    for i in np.flatnonzero(bad)[: max(0, 10 - len(result.unstable_members))]:
+        entry = {"member": describe(int(i)), "function": "1 + L (Nyquist)", "rhp_zeros": int(zero_rhp[i])}
+        if undecided[i]:
+            entry["undecided"] = ("a pole of L on the jω axis off the origin" if axis[i].any()
+                                  else "a delayed L that is not strictly proper")
+        result.unstable_members.append(entry)
+    return bad
+
+
+def _nyquist_member(tf: Zpk, k: int, p_rhp: int, result: StabilityResult, describe, i: int) -> int:
+    """Right-half-plane zeros of ``1 + L`` of one member (``tf`` its ``L``), by the phase change
+    of ``1 + L``; a count far from an integer, or ``1 + L`` zero on the axis, is recorded."""
+    _, z, p = tf.member(0)
+    mags = np.abs(np.concatenate([z, p]))
+    mags = mags[np.isfinite(mags) & (mags > 0)]
+    tau = float(tf.delay[0])
+    lo = 1e-3 * min(mags.min() if len(mags) else 1.0, 1.0 / tau if tau > 0 else np.inf)
+    hi = 1e3 * max(mags.max() if len(mags) else 1.0, 1.0 / tau if tau > 0 else 0.0)
+    omega = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * NYQUIST_PPD) + 1)
+    mag = np.abs(tf(1j * omega)[0])
+    if len(p) == len(z) and tau == 0:
+        top = omega[-1]  # biproper, no delay: up to where L is its limit k (three decades beyond every root)
+    else:
+        big = np.flatnonzero(~(mag < NYQUIST_TAIL))
+        top = omega[min(big[-1] + 1, len(omega) - 1)] if len(big) else omega[0]
+    omega = omega[omega <= top]
+    if tau > 0:
+        step = np.pi / (8 * tau)
+        count = min(int(top / step) + 1, NYQUIST_MAX_POINTS)
+        omega = np.union1d(omega, np.linspace(lo, top, count))
+
+    def evaluate(rows, w):
+        return 1.0 + np.stack([tf(1j * row)[0] for row in w])
+
+    f = evaluate([0], omega[None, :])
+    if np.min(np.abs(f)) <= 1e-12:
+        return 1  # a closed-loop pole on the axis: not stable
+    # the tail: 1 + L turns from its value at the top to its value at infinity, 1 + L(j∞), without
+    # circling the origin (|L| < 1/2 beyond the top; for a biproper loop, L(j∞) = k)
+    end = 1.0 + (tf.k[0] if len(p) == len(z) and tau == 0 else 0.0)
+    tail = float(np.angle(end / f[0, -1]))
+    delta = float(_phase_change(evaluate, omega, f)[0]) + tail
+    value = (2 * delta / np.pi - k) / 2
+    count = int(np.round(value))
+    if abs(value - count) > 0.2:
+        result.nyquist_agrees = False
+        if len(result.disagreements) < 10:
+            result.disagreements.append({"member": describe(i), "function": "1 + L (Nyquist)",
+                                         "count_not_integer": float(value)})
+    return p_rhp - count

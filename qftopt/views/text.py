@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from qftopt.verify.check import CheckReport
 from qftopt.spec.format import Spec
 
@@ -54,18 +56,28 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
         )
     lines.append("  (design ω: each spec's design_frequencies, or its design grid if it lists none; same members)")
     st = report.stability
+    method = getattr(st, "method", "poles")
+    decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed loop)",
+               "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops"}[method]
     if st.stable:
-        lines.append(
-            f"  stability: all {st.members_checked} members stable "
-            f"(largest closed-loop pole real part {st.max_real_pole:.4g} 1/s)"
-        )
+        largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"
+                   if np.isfinite(st.max_real_pole) else "no finite pole list")
+        lines.append(f"  stability: all {st.members_checked} members stable ({largest}); decided by {decided}")
     else:
-        lines.append(f"  stability: UNSTABLE for {st.unstable_count} of {st.members_checked} members")
+        lines.append(f"  stability: UNSTABLE for {st.unstable_count} of {st.members_checked} members; decided by "
+                     f"{decided}")
         for u in st.unstable_members[:3]:
-            lines.append(
-                f"    {u['function']}: pole real part {u['max_real_pole']:+.4g} 1/s for {format_member(spec, u['member'])}"
-            )
-    if st.nyquist_agrees:
+            if "max_real_pole" in u:
+                what = f"pole real part {u['max_real_pole']:+.4g} 1/s"
+            elif "undecided" in u:
+                what = f"not decidable ({u['undecided']})"
+            else:
+                what = f"{u['rhp_zeros']} zeros of 1 + L in the right half plane"
+            lines.append(f"    {u['function']}: {what} for {format_member(spec, u['member'])}")
+    if method == "nyquist":
+        if not st.nyquist_agrees:
+            lines.append(f"  WARNING: the Nyquist count is not an integer for {len(st.disagreements)}+ members")
+    elif st.nyquist_agrees:
         lines.append(f"  argument-principle count agrees with the poles ({st.nyquist_skipped} members not applicable)")
     else:
         lines.append(f"  WARNING: argument-principle count disagrees with the poles for {len(st.disagreements)}+ members")

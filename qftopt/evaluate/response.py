@@ -14,7 +14,7 @@ import numpy as np
 from qftopt.expressions import expr as ex
 from qftopt.errors import SpecError
 from qftopt.spec.members import Family
-from qftopt.spec.format import Spec
+from qftopt.spec.format import MEASURED_KEY, Spec
 from qftopt.expressions.zpk import NotRational, ZpkOps, s_variable
 
 MAX_CHUNK_ELEMENTS = 16_384
@@ -24,14 +24,19 @@ than chunks of 500 000 (measured 268 ms vs 564 ms for 4033 members × 801 points
 
 
 def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, cache: dict,
-                  subtrees: dict | None = None, keep: set | None = None):
+                  subtrees: dict | None = None, keep: set | None = None, measured=None):
     """``leaf(name)`` for :func:`qftopt.expressions.expr.evaluate`: member values, tunables, blocks (memoized
     in ``cache``); with ``subtrees``, equal sub-expressions of different blocks (``1 + LO + LI``
-    in both ``T`` and ``TD``) are evaluated once too (only those in ``keep``)."""
+    in both ``T`` and ``TD``) are evaluated once too (only those in ``keep``). A measured
+    block is ``measured(name)``."""
 
     def leaf(name: str):
         if name == ex.S:
             return s_value
+        if name in spec.measured:
+            if name not in cache:
+                cache[name] = measured(name)
+            return cache[name]
         if name in values:
             return values[name]
         if name in design:
@@ -89,7 +94,8 @@ def frequency_response(
         values = {k: v[start:stop, None] for k, v in family.values.items()}
         cache: dict = {k: (v[start:stop] if v.ndim == 2 and v.shape[0] == n > 1 else v) for k, v in overrides.items()}
         subtrees: dict = {}
-        leaf = _leaf_factory(spec, values, design, s, ex.NUMPY, cache, subtrees, keep)
+        leaf = _leaf_factory(spec, values, design, s, ex.NUMPY, cache, subtrees, keep,
+                             lambda name, values=values, s=s: _measured_response(spec, name, values, s))
         with np.errstate(all="ignore"):
             for key, node in nodes.items():
                 val = ex.evaluate(node, ex.NUMPY, leaf, subtrees, keep)
@@ -101,6 +107,22 @@ def frequency_response(
     if not overrides and not per_member:  # the exact forms know nothing of the overrides
         for key, node in nodes.items():
             _repair_non_finite(spec, family, design, key, node, omega, out[key])
+    return out
+
+
+def _measured_response(spec: Spec, name: str, values: Mapping, s: np.ndarray) -> np.ndarray:
+    """A measured block's data for the members of ``values`` at the frequencies of ``s = jω``.
+
+    Every frequency must be a measured one (:meth:`~qftopt.spec.frd.FrdData.at`): the grids of
+    a spec over measured blocks are subsets of the data.
+    """
+    block = spec.measured[name]
+    index = np.asarray(values[MEASURED_KEY], dtype=float).reshape(-1).astype(int)
+    omega = np.broadcast_to(np.imag(s), (len(index), np.shape(s)[-1]))
+    out = np.empty(omega.shape, dtype=complex)
+    for j in np.unique(index):
+        rows = index == j
+        out[rows] = block.data.at(spec.measured_labels[j], omega[rows])
     return out
 
 
@@ -146,7 +168,7 @@ def bound_response(spec: Spec, node: ex.Node, omega: np.ndarray) -> np.ndarray:
 
 def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
                        nodes: Mapping[str, ex.Node], rational_only: bool = True,
-                       pade_order: int | None = None) -> dict:
+                       pade_order: int | None = None, measured_as_one: bool = False) -> dict:
     """Exact zero/pole/gain forms of expressions for every member (batched).
 
     Parameters
@@ -155,7 +177,10 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
         With ``False``, an expression without a zero/pole/gain form (a delayed loop closed,
         ``L/(1 + L)`` with ``L = P·exp(-tau*s)``) maps to ``None`` instead of raising.
     pade_order : int, optional
-        Replace every delay by its Padé model of this order (then every expression has a form).
+        Replace every delay by its Padé model of this order.
+    measured_as_one : bool
+        Take every measured block as 1 (the rational part of a loop, whose poles the Nyquist
+        count needs); otherwise an expression with a measured block has no form.
 
     Returns
     -------
@@ -175,7 +200,12 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
     cache: dict = {}
     subtrees: dict = {}
     keep = ex.shared_subtrees(nodes.values(), spec.blocks)
-    leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep)
+    def measured(name):
+        if measured_as_one:
+            return ops.const(1.0)
+        raise NotRational(f"the measured block {name} has no zero/pole/gain form")
+
+    leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep, measured)
     out = {}
     for key, node in nodes.items():
         try:

@@ -10,7 +10,7 @@ import difflib
 import math
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -26,6 +26,33 @@ TOP_KEYS = (
     "views", "simulation", "controller", "loop",
 )
 REQUIRED_TOP = ("parameters", "blocks", "tunables", "specs", "objective")
+
+MEASURED_KEY = "measured:member"
+"""The family's value column holding each member's index into :attr:`Spec.measured_labels`
+(not a valid name, so it never meets one)."""
+
+MEASURED_BLOCK_KEYS = ("frd", "rhp_poles")
+
+
+@dataclass(frozen=True)
+class MeasuredBlock:
+    """A block given as measured frequency-response data.
+
+    Attributes
+    ----------
+    name : str
+    data : FrdData
+        The measured members (:mod:`qftopt.spec.frd`).
+    rhp_poles : int
+        Its open-loop poles in the right half plane (declared; the data cannot tell them).
+    file : str
+        The CSV file, as resolved from the spec's folder.
+    """
+
+    name: str
+    data: Any
+    rhp_poles: int
+    file: str
 SPEC_KINDS = ("upper", "lower", "spread")
 ALL_SPEC_KINDS = SPEC_KINDS + tuple(st.QFT_KINDS)
 
@@ -100,19 +127,30 @@ class FrequencyRange:
         Design grid density (the optimizer's coarse grid).
     values : tuple of float or None
         An explicit list instead of a grid.
+    data : tuple of float or None
+        The measured frequencies inside the range, when the spec's expression holds a measured
+        block: every grid is then a subset of them (measured data is never interpolated).
     """
 
     min: float
     max: float
     points_per_decade: int | None = None
     values: tuple | None = None
+    data: tuple | None = None
 
     def grid(self, points_per_decade: int | None = None) -> np.ndarray:
         """A logarithmic grid over the range (or the explicit list), rad/s.
 
         The grid points are ``10**(k/ppd)`` for whole ``k`` (anchored at the decades, so the
-        grids of different specs share their points), plus both ends of the range.
+        grids of different specs share their points), plus both ends of the range. Over
+        measured data, the measured frequency nearest each of those points (every measured
+        frequency when the data is sparser than the grid).
         """
+        if self.data is not None:
+            data = np.array(self.data, dtype=float)
+            target = log_grid(self.min, self.max, points_per_decade or self.points_per_decade or 10)
+            idx = np.abs(np.log(data)[None, :] - np.log(target)[:, None]).argmin(axis=1)
+            return data[np.unique(np.r_[0, idx, len(data) - 1])]
         if self.values is not None and points_per_decade is None:
             return np.array(self.values, dtype=float)
         return log_grid(self.min, self.max, points_per_decade or self.points_per_decade or 10)
@@ -243,6 +281,14 @@ class Spec:
         The ``loop`` description: ``L`` (and ``P``, ``C``, ``F`` if given) → expression tree.
     loop_text : dict
         The same as expression strings.
+    measured : dict
+        Measured block name → :class:`MeasuredBlock` (frequency-response data).
+    measured_labels : tuple of str
+        The measured plants, shared by every measured block; the family is their product
+        with the parametric members (:data:`MEASURED_KEY` holds each member's index).
+    notes : list of str
+        What the user should know that is not an error (ranges cut to the measured range,
+        design frequencies moved to measured ones, members measured at other frequencies).
     """
 
     name: str
@@ -265,6 +311,9 @@ class Spec:
     raw: dict
     loop: dict = field(default_factory=dict)
     loop_text: dict = field(default_factory=dict)
+    measured: dict = field(default_factory=dict)
+    measured_labels: tuple = ()
+    notes: list = field(default_factory=list)
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import spec_repr
@@ -285,6 +334,12 @@ class Spec:
     def scenario_names(self) -> list[str]:
         """Scenario names (one unnamed scenario ``""`` if the spec has none)."""
         return list(self.scenarios) or [""]
+
+    @property
+    def delayed(self) -> bool:
+        """Whether a spec expression or the loop holds a delay ``exp(-tau*s)``."""
+        roots = [item.expr for item in self.specs] + list(self.loop.values())
+        return any(ex.has_delay(node, self.blocks) for node in roots)
 
     @property
     def free_tunables(self) -> list[str]:
@@ -453,9 +508,15 @@ def _build(data: Mapping, file: str) -> Spec:
     _check_unicode(data, "")
     data = _convert_interop(data)
     required = REQUIRED_TOP if "controller" not in data else tuple(k for k in REQUIRED_TOP if k not in ("blocks", "tunables"))
+    has_measured = isinstance(data.get("blocks"), Mapping) and any(isinstance(v, Mapping) for v in data["blocks"].values())
+    if has_measured:  # a wholly measured family needs no parameters
+        required = tuple(k for k in required if k != "parameters")
     _keys(data, "", TOP_KEYS, required)
     data = _expand_controllers(data)
-    parameters, scenario_params = _parameters(data.get("parameters"), data.get("scenarios"))
+    if has_measured and data.get("parameters") is None:
+        parameters, scenario_params = {}, {}
+    else:
+        parameters, scenario_params = _parameters(data.get("parameters"), data.get("scenarios"))
     scenarios = _scenarios(data.get("scenarios"), scenario_params)
     nominal_scenario = None
     if scenarios:
@@ -470,8 +531,10 @@ def _build(data: Mapping, file: str) -> Spec:
     for name in tunables:
         if name in parameters:
             raise SpecError(f"{name!r} is already a {parameters[name].kind} parameter", f"tunables.{name}")
-    blocks, block_text = _blocks(data.get("blocks"), parameters, tunables)
-    known = set(parameters) | set(tunables) | set(blocks) | {ex.S}
+    measured, labels, notes = _measured_blocks(data.get("blocks"), parameters, tunables, file)
+    rational = {k: v for k, v in data["blocks"].items() if k not in measured} if measured else data.get("blocks")
+    blocks, block_text = _blocks(rational, parameters, tunables, measured)
+    known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S}
     loop_text = st.loop_description(data.get("loop"))
     loop = {}
     for key, text in loop_text.items():
@@ -479,6 +542,8 @@ def _build(data: Mapping, file: str) -> Spec:
         _known_names(loop[key], known, f"loop.{key}")
         _check_delays(loop[key], blocks, tunables, f"loop.{key}")
     specs = _spec_items(data.get("specs"), known, blocks, tunables, loop_text)
+    if measured:
+        specs = _measured_ranges(specs, blocks, measured, notes)
     objective_text = data.get("objective")
     objective = ex.parse(objective_text, "objective")
     unknown = ex.names(objective) - set(tunables)
@@ -508,6 +573,9 @@ def _build(data: Mapping, file: str) -> Spec:
         raw=dict(data),
         loop=loop,
         loop_text=loop_text,
+        measured=measured,
+        measured_labels=labels,
+        notes=notes,
     )
     refs = data.get("reference_designs") or {}
     if not isinstance(refs, Mapping):
@@ -679,7 +747,92 @@ def _tunables(data: Any) -> dict:
     return out
 
 
-def _blocks(data: Any, parameters: dict, tunables: dict) -> tuple[dict, dict]:
+def _measured_blocks(data: Any, parameters: dict, tunables: dict, file: str) -> tuple[dict, tuple, list]:
+    """The blocks given as ``{frd: file.csv, rhp_poles: n}``: read, with their shared member labels."""
+    from qftopt.spec.frd import read_frd
+
+    if not isinstance(data, Mapping):
+        return {}, (), []
+    base = os.path.dirname(os.path.abspath(file)) if file not in ("", "<dict>", "<spec>") else os.getcwd()
+    out: dict = {}
+    notes: list = []
+    for name, value in data.items():
+        if not isinstance(value, Mapping):
+            continue
+        path = f"blocks.{name}"
+        _name(name, "blocks")
+        if name in parameters or name in tunables:
+            raise SpecError("this name is already a parameter or a tunable", path)
+        _keys(value, path, MEASURED_BLOCK_KEYS, ("frd",))
+        if not isinstance(value["frd"], str) or not value["frd"].strip():
+            raise SpecError(f"expected the path of a CSV file, got {_typename(value['frd'])}", f"{path}.frd")
+        rhp = value.get("rhp_poles", 0)
+        if isinstance(rhp, bool) or not isinstance(rhp, int) or rhp < 0:
+            raise SpecError(f"expected a whole number >= 0 of right-half-plane poles, got {rhp!r}",
+                            f"{path}.rhp_poles")
+        csv_file = os.path.join(base, value["frd"])
+        frd = read_frd(csv_file, f"{path}.frd")
+        out[name] = MeasuredBlock(name, frd, rhp, csv_file)
+        notes.extend(f"{path}: {note}" for note in frd.notes)
+    if not out:
+        return {}, (), []
+    first = next(iter(out.values()))
+    labels = tuple(first.data.labels)
+    for block in out.values():
+        if tuple(block.data.labels) != labels:
+            raise SpecError(f"the measured members {list(block.data.labels)} differ from those of "
+                            f"blocks.{first.name} ({list(labels)}); every measured block needs the same "
+                            "members (one label per measured plant)", f"blocks.{block.name}.frd")
+    return out, labels, notes
+
+
+def _measured_omega(measured: dict) -> np.ndarray:
+    """The frequencies measured on every member of every measured block, rad/s."""
+    common = None
+    for block in measured.values():
+        w = block.data.common_omega()
+        common = w if common is None else np.intersect1d(common, w)
+    return common
+
+
+def _measured_ranges(items: list, blocks: dict, measured: dict, notes: list) -> list:
+    """Spec ranges over measured blocks cut to the measured range, their grids the measured
+    frequencies, their design frequencies moved to the nearest measured ones (with notes)."""
+    data = _measured_omega(measured)
+    if len(data) < 2:
+        raise SpecError("fewer than 2 frequencies are measured on every member of every measured block",
+                        "blocks")
+    out = []
+    for i, item in enumerate(items):
+        path = f"specs[{i}]"
+        if not (_transitive_names(item.expr, blocks) & set(measured)):
+            out.append(item)
+            continue
+        lo, hi = max(item.omega.min, data[0]), min(item.omega.max, data[-1])
+        inside = data[(data >= lo * (1 - 1e-12)) & (data <= hi * (1 + 1e-12))]
+        if len(inside) < 2:
+            raise SpecError(f"the range [{item.omega.min:g}, {item.omega.max:g}] rad/s holds fewer than 2 measured "
+                            f"frequencies (measured: {data[0]:g} to {data[-1]:g} rad/s)", f"{path}.omega")
+        lo, hi = float(inside[0]), float(inside[-1])
+        if lo > item.omega.min * (1 + 1e-9) or hi < item.omega.max * (1 - 1e-9):
+            notes.append(f"{path} ({item.name}): range [{item.omega.min:g}, {item.omega.max:g}] rad/s cut to the "
+                         f"measured [{lo:.6g}, {hi:.6g}] rad/s")
+        omega = FrequencyRange(lo, hi, item.omega.points_per_decade, None, tuple(float(w) for w in inside))
+        design = item.design_frequencies
+        if design is not None:
+            snapped = tuple(sorted({float(inside[np.abs(np.log(inside / w)).argmin()]) for w in design}))
+            if snapped != tuple(design):
+                notes.append(f"{path} ({item.name}): design frequencies moved to the nearest measured ones: "
+                             + ", ".join(f"{w:.4g}" for w in snapped) + " rad/s")
+            design = snapped
+        out.append(replace(item, omega=omega, design_frequencies=design))
+    return out
+
+
+def _blocks(data: Any, parameters: dict, tunables: dict, measured: dict | None = None) -> tuple[dict, dict]:
+    measured = measured or {}
+    if measured and not data:
+        return {}, {}
     if not isinstance(data, Mapping) or not data:
         raise SpecError(f"expected a non-empty mapping of block name → expression, got {_typename(data)}",
                         "blocks")
@@ -691,7 +844,7 @@ def _blocks(data: Any, parameters: dict, tunables: dict) -> tuple[dict, dict]:
             raise SpecError("this name is already a parameter or a tunable", f"blocks.{name}")
         blocks[name] = ex.parse(value, f"blocks.{name}")
         text[name] = str(value)
-    known = set(parameters) | set(tunables) | set(blocks) | {ex.S}
+    known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S}
     for name, node in blocks.items():
         unknown = ex.names(node) - known
         if unknown:

@@ -3,7 +3,10 @@
 A :class:`Family` holds ``n`` members; every parameter (fixed, uncertain, scenario and
 derived) is an array of length ``n``. Design members are the vertices of the uncertain box
 (optionally with extra levels, or a parameter grid) in every scenario, plus the nominal
-member; checking adds seeded random members drawn uniformly from the box.
+member; checking adds seeded random members drawn uniformly from the box. With measured
+blocks, every parametric member is taken with every measured plant (the product), the
+index of the measured plant in the value column :data:`~qftopt.spec.format.MEASURED_KEY`;
+the nominal member takes the first measured plant.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numpy as np
 
 from qftopt.expressions import expr as ex
 from qftopt.errors import SpecError
-from qftopt.spec.format import Spec
+from qftopt.spec.format import MEASURED_KEY, Spec
 
 
 @dataclass
@@ -63,7 +66,7 @@ def concat(families: list[Family]) -> Family:
     )
 
 
-def from_uncertain(spec: Spec, scenario: str, table: dict, origin: str) -> Family:
+def from_uncertain(spec: Spec, scenario: str, table: dict, origin: str, measured: str = "all") -> Family:
     """Build members of one scenario from arrays of the uncertain parameters.
 
     Parameters
@@ -75,8 +78,17 @@ def from_uncertain(spec: Spec, scenario: str, table: dict, origin: str) -> Famil
         Uncertain parameter name → array (all the same length); missing ones take nominal.
     origin : str
         Label stored per member.
+    measured : {"all", "first"}
+        With measured blocks: each member with every measured plant, or with the first only.
     """
     n = len(next(iter(table.values()))) if table else 1
+    if spec.measured_labels and measured == "all":
+        count = len(spec.measured_labels)
+        table = {k: np.repeat(np.asarray(v, dtype=float), count) for k, v in table.items()}
+        fam = from_uncertain(spec, scenario, table, origin, measured="first") if table else concat(
+            [from_uncertain(spec, scenario, table, origin, measured="first")] * count)
+        fam.values[MEASURED_KEY] = np.tile(np.arange(count, dtype=float), n)
+        return fam
     values: dict = {}
     scen_values = spec.scenarios.get(scenario, {})
     for p in spec.parameters.values():
@@ -105,12 +117,14 @@ def from_uncertain(spec: Spec, scenario: str, table: dict, origin: str) -> Famil
         if not progress:  # pragma: no cover - cycles are rejected at load time
             raise SpecError("circular derived parameters", "parameters")
     ordered = {name: values[name] for name in spec.parameters}
+    if spec.measured_labels:
+        ordered[MEASURED_KEY] = np.zeros(n)
     return Family(ordered, np.full(n, scenario, dtype=object), np.full(n, origin, dtype=object))
 
 
 def nominal(spec: Spec) -> Family:
     """The nominal member (nominal values, nominal scenario)."""
-    return from_uncertain(spec, spec.nominal_scenario or "", {}, "nominal")
+    return from_uncertain(spec, spec.nominal_scenario or "", {}, "nominal", measured="first")
 
 
 def design_members(spec: Spec) -> Family:

@@ -298,7 +298,8 @@ class StabilityModel:
     def __init__(self, spec, scaling):
         self.spec, self.scaling = spec, scaling
         self.x = ca.SX.sym("x", len(scaling.names))
-        exprs = {item.expr_name: item.expr for item in spec.specs}
+        # a measured block has no rational model: no stability rows (the checker's Nyquist count judges)
+        exprs = {} if spec.measured else {item.expr_name: item.expr for item in spec.specs}
         used = set()
         for node in exprs.values():
             used |= _names_deep(node, spec.blocks)

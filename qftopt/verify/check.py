@@ -33,9 +33,9 @@ from scipy.optimize import minimize, minimize_scalar
 from qftopt.spec import members as mem
 from qftopt.spec.members import Family
 from qftopt.evaluate.response import bound_response, db, frequency_response, transfer_functions
-from qftopt.expressions.zpk import Zpk, concat as zpk_concat, magnitude_db, magnitude_extremes
+from qftopt.expressions.zpk import NotRational, Zpk, concat as zpk_concat, magnitude_db, magnitude_extremes
 from qftopt.errors import SpecError
-from qftopt.spec.format import CheckSettings, Spec, SpecItem, load_spec
+from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, SpecItem, load_spec
 from qftopt.verify.stability import StabilityResult, check_stability
 from qftopt.common.threads import single_blas_thread
 from qftopt.verify.margins import MarginResult, loop_margins
@@ -358,7 +358,7 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                  for g, item in zip(grids, spec.specs)]
         dense = _Dense(spec, ev, grids)
         dense.add(family)
-        if settings.worst_case_search and spec.uncertain:
+        if settings.worst_case_search and spec.uncertain and not spec.measured:
             found = []
             for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
                 found.extend(_search(spec, ev, item, family, margin, hi, lo, omega))
@@ -371,7 +371,7 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         results = []
         for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
             results.append(_refine(item, ev.margin_function(item, tfs[item.expr_name], family), margin, hi, lo,
-                                   omega, describe, settings.tolerance_db))
+                                   omega, describe, settings.tolerance_db, between=item.omega.data is None))
         closed_loops = {item.expr_name: item.expr for item in spec.specs}
         stability = check_stability(spec, family, design, closed_loops, describe, tfs)
         verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
@@ -382,7 +382,7 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         if margin_job is not None:
             # the search's members are judged apart and merged, so the result cannot depend on timing
             margins = margin_job.result()
-            if len(family) > sampled:
+            if len(family) > sampled and margins is not None:
                 margins = _merge_margins(margins, _margins_of(spec, design, family.take(np.arange(sampled, len(family)))))
     except BaseException:
         if margin_job is not None:  # the check failed: its margins are not wanted, and must not
@@ -425,7 +425,10 @@ def _background():
 def _margins_of(spec: Spec, design: dict, family: Family) -> MarginResult:
     """Worst loop margins of ``L`` over ``family``."""
     with single_blas_thread():
-        tf_loop = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
+        try:
+            tf_loop = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
+        except NotRational:
+            return None  # L is a sum of differently delayed terms: no margins from an exact form
         return loop_margins(tf_loop, spec.loop_text["L"], _describer(spec, family))
 
 
@@ -467,6 +470,8 @@ def _describer(spec: Spec, family: Family):
 
     def describe(i: int) -> dict:
         out = family.member(i, keys)
+        if spec.measured_labels:
+            out["measured"] = spec.measured_labels[int(family.values[MEASURED_KEY][i])]
         out["origin"] = str(family.origin[i])
         return out
 
@@ -614,14 +619,15 @@ def _local_minima(margin: np.ndarray, count: int) -> list[int]:
     return chosen
 
 
-def _refine(item, margin_at, margin, hi, lo, omega, describe, tol) -> SpecResult:
+def _refine(item, margin_at, margin, hi, lo, omega, describe, tol, between: bool = True) -> SpecResult:
     """Refine the local worst points between grid points; build the spec's result.
 
-    ``margin_at(omega)`` as in :func:`_design_frequency_margin`."""
+    ``margin_at(omega)`` as in :func:`_design_frequency_margin`. Without ``between`` (a spec
+    over measured data, known at its frequencies only) the grid's points are the result."""
     points = []
     for i in _local_minima(margin, CRITICAL_POINTS):
         w_best, m_best, h, l = omega[i], float(margin[i]), int(hi[i]), (None if lo is None else int(lo[i]))
-        if 0 < i < len(omega) - 1:
+        if between and 0 < i < len(omega) - 1:
             a, b = np.log10(omega[i - 1]), np.log10(omega[i + 1])
 
             def at(logw: float) -> float:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from qftopt.errors import SpecError
+from qftopt.expressions import expr as ex
 from qftopt.expressions.zpk import NotRational, Zpk
 from qftopt.spec.members import Family
 from qftopt.evaluate.response import frequency_response, transfer_functions
@@ -70,7 +71,8 @@ class StabilityResult:
         Members where the count does not apply (roots on the imaginary axis, or a delay).
     method : str
         What decided: ``"poles"`` (exact closed-loop poles), or ``"nyquist"`` (the Nyquist
-        criterion on ``loop.L``, for closed loops with a delay), or ``"poles and nyquist"``.
+        criterion on ``loop.L``, for closed loops with a delay or a measured block), or
+        ``"poles and nyquist"``.
     """
 
     stable: bool
@@ -260,6 +262,63 @@ def _count(f: np.ndarray, omega: np.ndarray, delta: np.ndarray, k_origin: np.nda
     return np.round((2 * delta / np.pi - np.round(slope)) / 2).astype(int)
 
 
+def _names_deep(node, blocks: dict) -> set:
+    """Every name an expression reaches through its blocks."""
+    out, todo = set(), [node]
+    while todo:
+        for name in ex.names(todo.pop()):
+            if name not in out:
+                out.add(name)
+                if name in blocks:
+                    todo.append(blocks[name])
+    return out
+
+
+def _nyquist_measured(spec, family: Family, design: dict, describe, result: StabilityResult,
+                      measured: list) -> np.ndarray:
+    """The Nyquist count for a loop with measured blocks, on the measured frequencies only.
+
+    ``P_R(L)`` is that of the loop's rational part (every measured block taken as 1) plus the
+    declared ``rhp_poles`` of the measured blocks in ``L``; ``k`` its poles at the origin (a
+    measured block has none: an integrator is written as a rational factor, ``Pm/s``). The
+    phase change of ``1 + L`` is read between measured frequencies, so it needs steps below
+    π/2 there (else the member is undecided: measured too sparsely) and ``|L| < 1/2`` at the
+    highest measured frequency (above it the data says nothing; the loop is taken to stay
+    small). Below the lowest measured frequency the phase is taken as settled.
+    """
+    from qftopt.spec.format import _measured_omega
+
+    n = len(family)
+    tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]}, measured_as_one=True)["L"]
+    omega = _measured_omega(spec.measured)
+    f = 1.0 + frequency_response(spec, family, design, {"L": spec.loop["L"]}, omega)["L"]
+    zeros, poles = tf.zeros, tf.poles
+    k = np.maximum((poles == 0).sum(axis=1) - (zeros == 0).sum(axis=1), 0)
+    p_rhp = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) + sum(spec.measured[m].rhp_poles for m in measured)
+    steps = _wrapped_steps(np.angle(f))
+    sparse = np.abs(steps).max(axis=1) >= np.pi / 2
+    big_top = ~(np.abs(f[:, -1] - 1.0) < NYQUIST_TAIL)
+    delta = steps.sum(axis=1) + np.angle(1.0 / f[:, -1])
+    value = (2 * delta / np.pi - k) / 2
+    count = np.round(value).astype(int)
+    zero_rhp = p_rhp - count
+    undecided = sparse | big_top | ~np.isfinite(value)
+    result.nyquist_skipped += int(undecided.sum())
+    for i in np.flatnonzero(~undecided & (np.abs(value - count) > 0.2))[:10]:
+        result.nyquist_agrees = False
+        result.disagreements.append({"member": describe(int(i)), "function": "1 + L (Nyquist, measured)",
+                                     "count_not_integer": float(value[i])})
+    bad = (zero_rhp != 0) | undecided | (np.abs(f).min(axis=1) <= 1e-12)
+    for i in np.flatnonzero(bad)[: max(0, 10 - len(result.unstable_members))]:
+        entry = {"member": describe(int(i)), "function": "1 + L (Nyquist, measured)", "rhp_zeros": int(zero_rhp[i])}
+        if undecided[i]:
+            entry["undecided"] = ("the phase of 1 + L steps by π/2 or more between measured frequencies"
+                                  if sparse[i] else f"|L| ≥ {NYQUIST_TAIL} at the highest measured frequency, "
+                                  f"{omega[-1]:.4g} rad/s")
+        result.unstable_members.append(entry)
+    return bad
+
+
 NYQUIST_TAIL = 0.5
 """Above the last frequency where ``|L| ≥ NYQUIST_TAIL``, ``1 + L`` cannot circle the origin:
 its argument is within ±30° (arcsin 0.5)."""
@@ -288,8 +347,11 @@ def nyquist_loop(spec, family: Family, design: dict, describe, result: Stability
         that is not strictly proper), recorded in ``result``.
     """
     if "L" not in spec.loop:
-        raise SpecError(f"{', '.join(functions)}: a closed loop with a delay has no finite pole list; give "
-                        "loop.L so that stability is decided by the Nyquist criterion on L", "loop")
+        raise SpecError(f"{', '.join(functions)}: a closed loop with a delay or a measured block has no finite "
+                        "pole list; give loop.L so that stability is decided by the Nyquist criterion on L", "loop")
+    measured = sorted(set(spec.measured) & _names_deep(spec.loop["L"], spec.blocks))
+    if measured:
+        return _nyquist_measured(spec, family, design, describe, result, measured)
     try:
         tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
     except NotRational:

@@ -197,6 +197,13 @@ def _legend(ax, loc: str) -> None:
         ax.legend(fontsize=8, loc=loc)
 
 
+def _pade_note(spec: Spec) -> str:
+    """The title's note on a delayed spec's step responses (a Padé model of the delay)."""
+    from qftopt.views.timedomain import STEP_PADE_ORDER
+
+    return f" (delays: Padé order {STEP_PADE_ORDER})" if spec.delayed else ""
+
+
 def steps(spec: Spec, figures: dict, title: str = ""):
     """Step responses, one column per design: reference step (with its prefilter) against the
     T_L and T_U steps, and the unit disturbance step (the paper's Figs. 7, 8).
@@ -220,7 +227,7 @@ def steps(spec: Spec, figures: dict, title: str = ""):
             ax.plot(f.t, f.y_upper, "r--", lw=1.2, label="T_U step")
             ax.plot(f.t, f.y_lower, "m--", lw=1.2, label="T_L step")
         ax.set_xlim(0, min(tmax, 3.0))
-        ax.set_title(f"{name}: reference unit step", fontsize=10)
+        ax.set_title(f"{name}: reference unit step{_pade_note(spec)}", fontsize=10)
         ax.set_xlabel("time t (s)")
         ax.set_ylabel("position x_p (m per m of step)")
         _legend(ax, loc="lower right")
@@ -237,7 +244,7 @@ def steps(spec: Spec, figures: dict, title: str = ""):
             ax.axvline(worst, color="k", ls=":", label=f"2 % of peak after {worst:.2f} s (worst)")
             ax.axvline(0.8, color="r", ls="--", lw=0.8, label="0.8 s (paper)")
         ax.set_xlim(0, min(tmax, 3.0))
-        ax.set_title(f"{name}: unit disturbance step", fontsize=10)
+        ax.set_title(f"{name}: unit disturbance step{_pade_note(spec)}", fontsize=10)
         ax.set_xlabel("time t (s)")
         ax.set_ylabel("position x_p (mm per N)")
         _legend(ax, loc="upper right")

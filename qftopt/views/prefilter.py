@@ -213,6 +213,7 @@ def with_prefilter_spec(spec: Spec, f: Prefilter, settings: ViewSettings | None 
     st = resolve(spec, settings)
     item = spec.specs[st.nodes["tracking"]]
     raw = copy.deepcopy(spec.raw)
+    raw.pop("controller", None)  # spec.raw holds the controller structures expanded into blocks and tunables
     name = "F_prefilter"
     while name in raw.get("blocks", {}):
         name += "_"

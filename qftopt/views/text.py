@@ -22,6 +22,8 @@ def format_design(spec: Spec, design: dict) -> str:
 def format_member(spec: Spec, member: dict) -> str:
     """A member as ``scenario M=2.01 kg b=80 N s/m ...`` (uncertain parameters only)."""
     parts = [member["scenario"]] if member.get("scenario") else []
+    if member.get("measured"):
+        parts.append(f"measured {member['measured']}")
     for name in spec.uncertain:
         if name in member:
             p = spec.parameters[name]
@@ -41,6 +43,12 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
         f"  checked {report.members_checked} members on {report.grid_points} dense grid points, "
         f"tolerance {report.tolerance_db:g} dB"
     )
+    if spec.measured:
+        lines.append(f"  family: {len(spec.measured_labels)} measured plants ({', '.join(spec.measured_labels[:6])}"
+                     f"{', ...' if len(spec.measured_labels) > 6 else ''}) x the parametric members; measured blocks "
+                     f"{', '.join(spec.measured)} known at their measured frequencies only")
+    for note in spec.notes:
+        lines.append(f"  note: {note}")
     header = (f"  {'spec':<28} {'kind':<7} {'worst margin':>13}  {'at':>13}  {'verdict':<8} "
               f"{'at design ω':>13}  {'at':>13}  {'':<8} member")
     lines.append(header)

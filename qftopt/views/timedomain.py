@@ -27,6 +27,10 @@ from qftopt.views.settings import ViewSettings, resolve
 SETTLE_FRACTION = 0.02
 """Fraction of the peak the disturbance error must stay below."""
 
+STEP_PADE_ORDER = 8
+"""Order of the Padé model of each delay in step responses (the figures say so); every
+frequency-domain view and the checker use the exact delay."""
+
 
 def tf_from_zpk(k: float, zeros: np.ndarray, poles: np.ndarray) -> control.TransferFunction:
     """A python-control transfer function from gain, zeros and poles (conjugate pairs → real)."""
@@ -184,7 +188,7 @@ def step_figures(spec: Spec, design: dict, prefilter=None, settings: ViewSetting
         if rnd is not None:
             family = mem.concat([family, rnd])
     nodes = {k: st.nodes[k] for k in ("reference", "disturbance") if k in st.nodes}
-    tfs = transfer_functions(spec, family, design, nodes)
+    tfs = transfer_functions(spec, family, design, nodes, pade_order=STEP_PADE_ORDER if spec.delayed else None)
     n = len(family)
     if t is None:
         t = np.linspace(0.0, _horizon([tf.member(i)[2] for tf in tfs.values() for i in range(n)]), points)

@@ -113,17 +113,12 @@ def frequency_response(
 def _measured_response(spec: Spec, name: str, values: Mapping, s: np.ndarray) -> np.ndarray:
     """A measured block's data for the members of ``values`` at the frequencies of ``s = jω``.
 
-    Every frequency must be a measured one (:meth:`~qftopt.spec.frd.FrdData.at`): the grids of
-    a spec over measured blocks are subsets of the data.
+    Every frequency must be measured on every member
+    (:meth:`~qftopt.spec.format.MeasuredBlock.response`): the grids of a spec over measured
+    blocks are subsets of those.
     """
-    block = spec.measured[name]
     index = np.asarray(values[MEASURED_KEY], dtype=float).reshape(-1).astype(int)
-    omega = np.broadcast_to(np.imag(s), (len(index), np.shape(s)[-1]))
-    out = np.empty(omega.shape, dtype=complex)
-    for j in np.unique(index):
-        rows = index == j
-        out[rows] = block.data.at(spec.measured_labels[j], omega[rows])
-    return out
+    return spec.measured[name].response(index, np.imag(s))
 
 
 def _repair_non_finite(spec: Spec, family: Family, design: Mapping, key: str, node: ex.Node,

@@ -7,6 +7,7 @@ offending entry. The spec format is documented key by key in ``docs/spec.md``.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import os
 import sys
@@ -53,6 +54,36 @@ class MeasuredBlock:
     data: Any
     rhp_poles: int
     file: str
+
+    @functools.cached_property
+    def table(self) -> tuple:
+        """The frequencies measured on every member (rad/s) and the values there, members × frequencies."""
+        omega = self.data.common_omega()
+        return omega, np.stack([m.values[np.searchsorted(m.omega, omega)] for m in self.data.members])
+
+    def response(self, index: np.ndarray, omega: np.ndarray) -> np.ndarray:
+        """The values of members ``index`` (into the labels) at ``omega`` (rows per member, or
+        shared), which must be frequencies measured on every member (no interpolation).
+
+        Raises
+        ------
+        ValueError
+            For a frequency that is not measured on every member.
+        """
+        known, values = self.table
+        omega = np.asarray(omega, dtype=float)
+        if omega.ndim == 2 and omega.shape[0] == 1:
+            omega = omega[0]  # shared by every row: look the columns up once
+        col = np.clip(np.searchsorted(known, omega), 0, len(known) - 1)
+        below = np.clip(col - 1, 0, len(known) - 1)
+        col = np.where(np.abs(known[below] - omega) < np.abs(known[col] - omega), below, col)
+        off = np.abs(known[col] - omega) > 1e-12 * omega
+        if off.any():
+            w = float(omega[off][0])
+            raise ValueError(f"{self.file}: {w:.6g} rad/s is not measured on every member; measured data is "
+                             "never interpolated")
+        index = np.asarray(index)
+        return values[index][:, col] if col.ndim == 1 else values[index[:, None], col]
 SPEC_KINDS = ("upper", "lower", "spread")
 ALL_SPEC_KINDS = SPEC_KINDS + tuple(st.QFT_KINDS)
 
@@ -790,7 +821,7 @@ def _measured_omega(measured: dict) -> np.ndarray:
     """The frequencies measured on every member of every measured block, rad/s."""
     common = None
     for block in measured.values():
-        w = block.data.common_omega()
+        w = block.table[0]
         common = w if common is None else np.intersect1d(common, w)
     return common
 

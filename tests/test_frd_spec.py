@@ -156,3 +156,38 @@ def test_bad_measured_data_is_one_line_with_file_and_line(tmp_path):
     with pytest.raises(SpecError, match="rhp_poles"):
         qftopt.load_spec({**frd, "blocks": {**frd["blocks"], "Pm": {"frd": str(tmp_path / "pm.csv"),
                                                                      "rhp_poles": -1}}})
+
+
+def _paper_on_the_measured_members():
+    """specs/paper.yaml restricted to the 7 servos of specs/data/paper_frd (docs/measurement.md):
+    valve centred, b and tau_v nominal, piston at -0.1, 0, +0.1 m x mass 1.81, 2.01 kg, and nominal."""
+    import yaml
+
+    raw = yaml.safe_load(open("specs/paper.yaml"))
+    raw["parameters"]["b"] = {"value": 70}
+    raw["parameters"]["tau_v"] = {"value": 4.2e-3}
+    area = 10.6e-4
+    raw["parameters"]["V1o"] = {"min": 2.64e-4 - 0.1 * area, "nominal": 2.64e-4, "max": 2.64e-4 + 0.1 * area}
+    raw["scenarios"] = {"centred": raw["scenarios"]["centred"]}
+    raw["nominal_scenario"] = "centred"
+    raw["sampling"] = {"levels": {"V1o": [2.64e-4]}}
+    raw["check"] = {"points_per_decade": 200, "random_members": 0, "tolerance_db": 0.01, "worst_case_search": False}
+    raw.pop("simulation")
+    raw.pop("views")
+    return raw
+
+
+def test_the_paper_from_simulated_measurements():
+    # The data are stepped sines on the nonlinear model with sensor noise; the model-based
+    # optimum on the same seven servos is the reference (they differ by the nonlinearity and
+    # the noise: within 0.5 %). The paper's 14.56 V/m comes from the valve's offset operating
+    # point, which an unloaded measurement cannot hold (docs/measurement.md).
+    got = qftopt.solve("specs/paper_frd.yaml", parallel=False)
+    ref = qftopt.solve(_paper_on_the_measured_members(), parallel=False)
+    assert got.status == ref.status == "verified"
+    assert got.report.members_checked == ref.report.members_checked == 7
+    assert got.design["Kp"] == pytest.approx(ref.design["Kp"], rel=5e-3)
+    for name in ("hand", "hand_iteration1", "pi_only"):
+        a, b = got.references[name][0], ref.references[name][0]
+        assert a.verified == b.verified, name
+        assert a.worst_margin_db == pytest.approx(b.worst_margin_db, abs=0.05), name

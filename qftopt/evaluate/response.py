@@ -174,8 +174,9 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
     pade_order : int, optional
         Replace every delay by its Padé model of this order.
     measured_as_one : bool
-        Take every measured block as 1 (the rational part of a loop, whose poles the Nyquist
-        count needs); otherwise an expression with a measured block has no form.
+        Take every measured block as 1, times ``1/s**origin_poles`` of its declared poles at the
+        origin (the rational part of a loop, whose poles the Nyquist count needs); otherwise an
+        expression with a measured block has no form.
 
     Returns
     -------
@@ -196,8 +197,8 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
     subtrees: dict = {}
     keep = ex.shared_subtrees(nodes.values(), spec.blocks)
     def measured(name):
-        if measured_as_one:
-            return ops.const(1.0)
+        if measured_as_one:  # its declared poles at the origin stay: 1/s**origin_poles
+            return ops.power(s_variable(n), -spec.measured[name].origin_poles)
         raise NotRational(f"the measured block {name} has no zero/pole/gain form")
 
     leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep, measured)

@@ -32,7 +32,7 @@ MEASURED_KEY = "measured:member"
 """The family's value column holding each member's index into :attr:`Spec.measured_labels`
 (not a valid name, so it never meets one)."""
 
-MEASURED_BLOCK_KEYS = ("frd", "rhp_poles")
+MEASURED_BLOCK_KEYS = ("frd", "rhp_poles", "origin_poles")
 
 
 @dataclass(frozen=True)
@@ -48,12 +48,16 @@ class MeasuredBlock:
         Its open-loop poles in the right half plane (declared; the data cannot tell them).
     file : str
         The CSV file, as resolved from the spec's folder.
+    origin_poles : int
+        Its poles at the origin (declared: an integrating plant measured as it is), the same
+        as writing the measured block without them times ``1/s**origin_poles``.
     """
 
     name: str
     data: Any
     rhp_poles: int
     file: str
+    origin_poles: int = 0
 
     @functools.cached_property
     def table(self) -> tuple:
@@ -797,13 +801,15 @@ def _measured_blocks(data: Any, parameters: dict, tunables: dict, file: str) -> 
         _keys(value, path, MEASURED_BLOCK_KEYS, ("frd",))
         if not isinstance(value["frd"], str) or not value["frd"].strip():
             raise SpecError(f"expected the path of a CSV file, got {_typename(value['frd'])}", f"{path}.frd")
-        rhp = value.get("rhp_poles", 0)
-        if isinstance(rhp, bool) or not isinstance(rhp, int) or rhp < 0:
-            raise SpecError(f"expected a whole number >= 0 of right-half-plane poles, got {rhp!r}",
-                            f"{path}.rhp_poles")
+        counts = {}
+        for key, what in (("rhp_poles", "right-half-plane poles"), ("origin_poles", "poles at the origin")):
+            v = value.get(key, 0)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 8:
+                raise SpecError(f"expected a whole number of {what} from 0 to 8, got {v!r}", f"{path}.{key}")
+            counts[key] = v
         csv_file = os.path.join(base, value["frd"])
         frd = read_frd(csv_file, f"{path}.frd")
-        out[name] = MeasuredBlock(name, frd, rhp, csv_file)
+        out[name] = MeasuredBlock(name, frd, counts["rhp_poles"], csv_file, counts["origin_poles"])
         notes.extend(f"{path}: {note}" for note in frd.notes)
     if not out:
         return {}, (), []

@@ -278,9 +278,10 @@ def _nyquist_measured(spec, family: Family, design: dict, describe, result: Stab
                       measured: list) -> np.ndarray:
     """The Nyquist count for a loop with measured blocks, on the measured frequencies only.
 
-    ``P_R(L)`` is that of the loop's rational part (every measured block taken as 1) plus the
-    declared ``rhp_poles`` of the measured blocks in ``L``; ``k`` its poles at the origin (a
-    measured block has none: an integrator is written as a rational factor, ``Pm/s``). The
+    ``P_R(L)`` is that of the loop's rational part (every measured block taken as 1, times
+    ``1/s**origin_poles``) plus the declared ``rhp_poles`` of the measured blocks in ``L``;
+    ``k`` its poles at the origin (an integrator in the data is declared, ``origin_poles``, or
+    written as a rational factor, ``Pm/s``). The
     phase change of ``1 + L`` is read between measured frequencies, so it needs steps below
     π/2 there (else the member is undecided: measured too sparsely) and ``|L| < 1/2`` at the
     highest measured frequency (above it the data says nothing; the loop is taken to stay

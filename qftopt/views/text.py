@@ -65,7 +65,7 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     lines.append("  (design ω: each spec's design_frequencies, or its design grid if it lists none; same members)")
     st = report.stability
     method = getattr(st, "method", "poles")
-    decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed loop)",
+    decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed or measured loop)",
                "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops"}[method]
     if st.stable:
         largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"

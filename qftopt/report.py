@@ -48,7 +48,8 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
         dB per design frequency), ``prefilter`` (fitted Prefilter), ``prefilter_check``
         (CheckReport of absolute tracking with it), ``paper_f`` (worst absolute-tracking
         margin of the paper's F (16) on the checker's members, dB, and where),
-        ``steps`` (StepFigures) and ``time`` (their summary).
+        ``steps`` (StepFigures) and ``time`` (their summary); with measured blocks only the
+        check, the bounds and the loop margins (``steps`` and ``time`` are ``None``).
     """
     st = resolve(spec, settings)
     design = spec.validate_design(design)
@@ -57,6 +58,12 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
         out["bounds"] = compute_bounds(spec, design, st)
         out["loop_margins"] = out["bounds"].loop_margins(spec, design, st)
     f = None
+    if spec.measured:
+        # measured blocks: known at their measured frequencies only, no time-domain model, and
+        # no prefilter fit (it needs the closed loop between them)
+        out["steps"] = None
+        out["time"] = None
+        return out
     if "tracking" in st.nodes and "reference" in st.nodes:
         data = pf.tracking_data(spec, design, st)
         from qftopt.simulate.run import parent_blas
@@ -130,12 +137,14 @@ def _steps_figure(spec, analyses: dict):
 
 def figure_makers(spec, analyses: dict, settings: ViewSettings | None = None) -> dict:
     """File stem → function drawing that figure: the Nichols chart and the closed-loop families
-    of every design, and the step responses of all designs (``steps``), in page order."""
+    of every design, and the step responses of all designs (``steps``, not for measured
+    blocks: they have no time-domain model), in page order."""
     makers = {}
     for name, a in analyses.items():
         makers[f"nichols_{_slug(name)}"] = partial(_nichols_figure, spec, name, a, settings)
         makers[f"families_{_slug(name)}"] = partial(_families_figure, spec, name, a, settings)
-    makers["steps"] = partial(_steps_figure, spec, analyses)
+    if all(a.get("steps") is not None for a in analyses.values()):
+        makers["steps"] = partial(_steps_figure, spec, analyses)  # none for measured blocks
     return makers
 
 
@@ -335,8 +344,11 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
         h.append(_img(figures[f"families_{_slug(name)}"]["png"]))
         for r in a["check"].specs:
             h.append(f"<p>{_e(r.label)} {_e(r.name)}: worst member {_e(format_member(spec, r.member))}</p>")
-    h.append("<h2>Step responses</h2>")
-    h.append(_img(figures["steps"]["png"]))
+    if "steps" in figures:
+        h.append("<h2>Step responses</h2>")
+        h.append(_img(figures["steps"]["png"]))
+    else:
+        h.append("<p>No step responses: measured blocks have no time-domain model.</p>")
     if simulation:
         from qftopt.simulate.run import html_section
 
@@ -374,6 +386,8 @@ def _prefilter_rows(analyses: dict, tol: float) -> str:
 def _time_rows(analyses: dict) -> str:
     rows = []
     first = next(iter(analyses.values()))["time"]
+    if first is None:
+        return ""  # measured blocks: no time domain
     b = first.get("bounds", {})
     labels = [("rise_time_90", "reference step: 90 % rise time, worst (range)",
                f" (T_U {b.get('rise_time_upper', float('nan')):.3g} s … T_L {b.get('rise_time_lower', float('nan')):.3g} s)"),

@@ -46,6 +46,13 @@ blocks:
 
 loop: {L: LO + LI}
 
+views:                      # the Nichols bounds and closed-loop families, at measured frequencies
+  controller: Gc
+  plant: Px
+  inner_loop: LI
+  disturbance: TD
+  design_frequencies: [0.562, 1, 2.15, 4.64, 10, 21.5, 31.6, 46.4, 100]
+
 specs:
   - name: robust_stability
     label: "(11)"

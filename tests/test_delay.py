@@ -111,3 +111,27 @@ def test_the_delay_round_trips_as_text():
     assert ex.parse(ex.to_text(node)) is node
     assert ex.names(node) == {"K", "tau", "s"}
     assert ex.has_delay(node)
+
+
+def test_step_responses_of_a_delayed_loop_use_a_pade_model():
+    from qftopt.views.timedomain import STEP_PADE_ORDER, step_figures
+
+    raw = {
+        "parameters": {"k": 1.5, "td": 0.2},
+        "tunables": {"K": {"min": 0.01, "max": 10, "initial": 1.0}},
+        "blocks": {"P": "k*exp(-td*s)/(s*(s + 1))", "C": "K", "L": "C*P", "T": "L/(1 + L)",
+                   "TL": "4/(s**2 + 3*s + 4)", "TU": "9/(s**2 + 3*s + 9)"},
+        "loop": {"L": "L", "P": "P", "C": "C"},
+        "specs": [{"name": "tr", "kind": "tracking_spread", "upper": "TU", "lower": "TL",
+                   "omega": {"min": 0.1, "max": 10}}],
+        "objective": "K",
+        "check": {"random_members": 0},
+    }
+    spec = qftopt.load_spec(raw)
+    fig = step_figures(spec, {"K": 0.5}, t=np.linspace(0.0, 30.0, 3001))
+    y = fig.reference[0]
+    t = fig.t
+    assert STEP_PADE_ORDER == 8
+    # the dead time: nothing moves before td = 0.2 s (the order-8 model leaks below 1e-3 of the step)
+    assert np.max(np.abs(y[t < 0.15])) < 1e-3
+    assert y[-1] == pytest.approx(1.0, abs=1e-3)  # type 1: no steady-state error

@@ -191,3 +191,17 @@ def test_the_paper_from_simulated_measurements():
         a, b = got.references[name][0], ref.references[name][0]
         assert a.verified == b.verified, name
         assert a.worst_margin_db == pytest.approx(b.worst_margin_db, abs=0.05), name
+
+
+def test_views_of_a_measured_spec(tmp_path):
+    # the Nichols chart and the families from the data; no step responses (no time-domain model)
+    from qftopt import report as rp
+
+    spec = qftopt.load_spec("specs/paper_frd.yaml")
+    analyses = rp.analyze_all(spec, {"hand": spec.reference_designs["hand"]}, workers=1)
+    a = analyses["hand"]
+    assert a["steps"] is None and "prefilter" not in a
+    measured = set(spec.measured["Px"].table[0])
+    assert set(a["bounds"].omega) <= measured
+    makers = rp.figure_makers(spec, analyses)
+    assert set(makers) == {"nichols_hand", "families_hand"}

@@ -96,7 +96,7 @@ def _cmd_solve(args) -> int:
             if checked is not None:  # absolute tracking |T_L| <= |F T| <= |T_U|, by the checker
                 data["prefilter"]["verified"] = checked.verified
                 data["prefilter"]["worst_margin_db"] = checked.worst_margin_db
-        if "time" in analyses[name]:
+        if analyses[name].get("time") is not None:
             data["time_domain"] = analyses[name]["time"]
         if args.plots or args.report:  # every figure drawn once (files and page), with the simulations
             from qftopt.report import render_outputs

@@ -105,7 +105,12 @@ def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
         cs = ax.contour(b.phase_deg, mags, dist.T, levels=[0.0], colors=[c], linewidths=1.6)
         ax.clabel(cs, fmt={0.0: f"B({b.omega:g})"}, fontsize=8, inline=True)
         ax.contourf(b.phase_deg, mags, dist.T, levels=[-1e4, 0.0], colors=[c], alpha=0.06)
-    w = log_grid(min(0.1, bounds.omega[0] / 2), max(1000.0, bounds.omega[-1] * 2), 100)
+    if spec.measured:  # the nominal loop where it is measured
+        from qftopt.spec.format import _measured_omega
+
+        w = _measured_omega(spec.measured)
+    else:
+        w = log_grid(min(0.1, bounds.omega[0] / 2), max(1000.0, bounds.omega[-1] * 2), 100)
     loop = nominal_loop(spec, spec.validate_design(design), st, w)
     ph, mg = nichols_phase(loop), db(loop)
     ax.plot(ph, mg, "k-", lw=1.8, label="nominal loop $L_{0}(j\\omega)$")
@@ -148,7 +153,7 @@ def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
     data: dict = {}
     k = 0
     for item in spec.specs:
-        w = log_grid(item.omega.min, item.omega.max, points_per_decade)
+        w = item.omega.grid(points_per_decade)  # over measured blocks: the measured frequencies
         f_db = db(frequency_response(spec, family, design, {"f": item.expr}, w)["f"])
         hi, lo = f_db.max(axis=0), f_db.min(axis=0)
         ax = axes[k]

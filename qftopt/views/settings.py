@@ -154,7 +154,7 @@ def resolve(spec: Spec, settings: ViewSettings | None = None) -> ViewSettings:
         If a name is unknown or the controller is not a block.
     """
     s = settings or settings_from_spec(spec)
-    known = set(spec.parameters) | set(spec.tunables) | set(spec.blocks) | {ex.S}
+    known = set(spec.parameters) | set(spec.tunables) | set(spec.blocks) | set(spec.measured) | {ex.S}
     nodes: dict = {}
     if s.controller not in spec.blocks:
         raise SpecError(f"the controller {s.controller!r} is not a block; blocks: {', '.join(spec.blocks)}",
@@ -186,6 +186,11 @@ def resolve(spec: Spec, settings: ViewSettings | None = None) -> ViewSettings:
     freqs = tuple(float(w) for w in s.design_frequencies)
     if not freqs or any(not np.isfinite(w) or w <= 0 for w in freqs):
         raise SpecError("expected positive design frequencies (rad/s)", "views.design_frequencies", file=spec.file)
+    if spec.measured:  # measured data is known at its frequencies only: the nearest measured ones
+        from qftopt.spec.format import _measured_omega
+
+        data = _measured_omega(spec.measured)
+        freqs = tuple(sorted({float(data[np.abs(np.log(data / w)).argmin()]) for w in freqs}))
     return replace(s, design_frequencies=tuple(sorted(freqs)), nodes=nodes)
 
 

@@ -135,3 +135,25 @@ def test_step_responses_of_a_delayed_loop_use_a_pade_model():
     # the dead time: nothing moves before td = 0.2 s (the order-8 model leaks below 1e-3 of the step)
     assert np.max(np.abs(y[t < 0.15])) < 1e-3
     assert y[-1] == pytest.approx(1.0, abs=1e-3)  # type 1: no steady-state error
+
+
+def test_a_neutral_delayed_loop_agrees_with_a_high_order_pade_model():
+    # QFTbx's fopdt controller is improper (2 zeros, 1 pole): L = C·k·exp(-td·s)/(s + a) is
+    # biproper. Scaled up its gain, some members become unstable, and those with |L(j∞)| ≥ 1 have
+    # a root chain in the right half plane. Reference: the poles of T with Padé order 12 (exact
+    # to far below these members' distance from the limit).
+    from qftopt.evaluate.response import transfer_functions
+    from qftopt.verify.stability import StabilityResult, nyquist_loop
+
+    spec = qftopt.load_spec("specs/literature/fopdt-delay.yaml")
+    family = mem.concat([mem.design_members(spec), mem.random_members(spec, 150, 1)])
+    for scale in (1.0, 3.0, 8.0):
+        design = dict(spec.reference_designs["qftbx"])
+        design["C_k"] *= scale
+        result = StabilityResult(stable=True, functions=["T"], members_checked=len(family))
+        unstable = nyquist_loop(spec, family, design, lambda i: {}, result, ["T"])
+        T = transfer_functions(spec, family, design, {"T": spec.specs[0].expr}, pade_order=12)["T"]
+        reference = np.nanmax(np.where(np.isnan(T.poles), -np.inf, T.poles.real), axis=1) >= 0
+        assert np.array_equal(unstable, reference), scale
+        assert result.nyquist_agrees
+    assert 0 < reference.sum()  # scale 8: unstable members, some of them neutral

@@ -322,7 +322,7 @@ def _nyquist_measured(spec, family: Family, design: dict, describe, result: Stab
 
 NYQUIST_TAIL = 0.5
 """Above the last frequency where ``|L| ≥ NYQUIST_TAIL``, ``1 + L`` cannot circle the origin:
-its argument is within ±30° (arcsin 0.5)."""
+its argument is within ±30° (arcsin 0.5). (A biproper delayed ``L`` uses ``(1 + |k|)/2``.)"""
 
 NYQUIST_PPD = 20
 """Points per decade of the loop's Nyquist sweep (besides the delay's linear spacing)."""
@@ -367,65 +367,87 @@ def nyquist_loop(spec, family: Family, design: dict, describe, result: Stability
     p_rhp = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - 0
     p_rhp -= (axis & (np.nan_to_num(poles.real, nan=-1.0) > 0)).sum(axis=1)
     order = (~np.isnan(poles)).sum(axis=1) - (~np.isnan(zeros)).sum(axis=1)
-    # a biproper delayed L is decidable when |L(j∞)| = |k| < 1/2: 1 + L then stays in the
-    # disc of radius 1/2 about 1 at high frequency (the neutral root chains lie left of the axis)
-    undecided = axis.any(axis=1) | ((tf.delay > 0) & (order == 0) & ~(np.abs(tf.k) < NYQUIST_TAIL)) | (
-        (order < 0) & (tf.k != 0))
+    # A biproper delayed L tends to k·e^{-jωτ}: with |k| < 1 the count is exact (1 + L ends in a
+    # disc about 1 that misses the origin, on the axis and on the large half circle); with |k| ≥ 1
+    # the neutral loop has a chain of infinitely many roots at Re s → ln|k|/τ ≥ 0: not stable.
+    neutral = (tf.delay > 0) & (order == 0) & ~(np.abs(tf.k) < 1.0)
+    undecided = axis.any(axis=1) | ((order < 0) & (tf.k != 0))
     zero_rhp = np.zeros(n, dtype=int)
-    for i in range(n):
-        if undecided[i] or tf.k[i] == 0:
-            continue
-        zero_rhp[i] = _nyquist_member(tf.take([i]), int(k[i]), int(p_rhp[i]), result, describe, i)
-    for i in np.flatnonzero(undecided):
-        result.nyquist_skipped += 1
-    bad = (zero_rhp != 0) | undecided
+    todo = np.flatnonzero(~undecided & ~neutral & (tf.k != 0))
+    step = max(1, CHUNK_ELEMENTS // 4000)  # members per sweep: the sweeps have a few thousand points
+    for start in range(0, len(todo), step):
+        rows = todo[start:start + step]
+        zero_rhp[rows] = _nyquist_members(tf.take(rows), k[rows], p_rhp[rows], result, describe, rows)
+    result.nyquist_skipped += int(undecided.sum())
+    bad = (zero_rhp != 0) | undecided | neutral
     for i in np.flatnonzero(bad)[: max(0, 10 - len(result.unstable_members))]:
         entry = {"member": describe(int(i)), "function": "1 + L (Nyquist)", "rhp_zeros": int(zero_rhp[i])}
         if undecided[i]:
             entry["undecided"] = ("a pole of L on the jω axis off the origin" if axis[i].any()
-                                  else "a delayed L that is not strictly proper")
+                                  else "L is improper")
+        elif neutral[i]:
+            entry["reason"] = (f"|L(j∞)| = {abs(tf.k[i]):.4g} ≥ 1 with a delay: infinitely many closed-loop "
+                                  "roots at or right of the axis")
         result.unstable_members.append(entry)
     return bad
 
 
-def _nyquist_member(tf: Zpk, k: int, p_rhp: int, result: StabilityResult, describe, i: int) -> int:
-    """Right-half-plane zeros of ``1 + L`` of one member (``tf`` its ``L``), by the phase change
-    of ``1 + L``; a count far from an integer, or ``1 + L`` zero on the axis, is recorded."""
-    _, z, p = tf.member(0)
-    mags = np.abs(np.concatenate([z, p]))
-    mags = mags[np.isfinite(mags) & (mags > 0)]
-    tau = float(tf.delay[0])
-    lo = 1e-3 * min(mags.min() if len(mags) else 1.0, 1.0 / tau if tau > 0 else np.inf)
-    hi = 1e3 * max(mags.max() if len(mags) else 1.0, 1.0 / tau if tau > 0 else 0.0)
+def _nyquist_members(tf: Zpk, k: np.ndarray, p_rhp: np.ndarray, result: StabilityResult, describe,
+                     index: np.ndarray) -> np.ndarray:
+    """Right-half-plane zeros of ``1 + L`` of members (``tf`` their ``L``, ``index`` their
+    numbers in the family), by the phase change of ``1 + L`` on one sweep for all of them.
+
+    The sweep spans three decades beyond every member's roots and ``1/tau``, logarithmic at
+    :data:`NYQUIST_PPD` plus linear steps of ``π/(8·tau_max)`` up to the highest top; each
+    member's sweep ends at its own top (past the last frequency with ``|L| ≥ 1/2``, or the end
+    of the sweep for a biproper delay-free ``L``), where the tail turns ``1 + L`` by its
+    principal argument to ``1 + L(j∞)``. A count far from an integer is recorded; ``1 + L``
+    zero on the sweep counts as a right-half-plane zero (not stable).
+    """
+    from qftopt.verify.margins import _Rows
+
+    n = len(tf)
+    mags = np.abs(np.concatenate([tf.zeros, tf.poles], axis=1))
+    mags = np.where(np.isfinite(mags) & (mags > 0), mags, np.nan)
+    tau = tf.delay
+    inv_tau = np.where(tau > 0, 1.0 / np.where(tau > 0, tau, 1.0), np.nan)
+    small = np.fmin(np.nanmin(np.where(np.isnan(mags).all(axis=1, keepdims=True), 1.0, mags), axis=1), inv_tau)
+    large = np.fmax(np.nanmax(np.where(np.isnan(mags).all(axis=1, keepdims=True), 1.0, mags), axis=1), inv_tau)
+    lo, hi = 1e-3 * float(np.min(small)), 1e3 * float(np.max(large))
     omega = np.logspace(np.log10(lo), np.log10(hi), int(np.log10(hi / lo) * NYQUIST_PPD) + 1)
-    mag = np.abs(tf(1j * omega)[0])
-    if len(p) == len(z) and tau == 0:
-        top = omega[-1]  # biproper, no delay: up to where L is its limit k (three decades beyond every root)
-    else:
-        big = np.flatnonzero(~(mag < NYQUIST_TAIL))
-        top = omega[min(big[-1] + 1, len(omega) - 1)] if len(big) else omega[0]
-    omega = omega[omega <= top]
-    if tau > 0:
-        step = np.pi / (8 * tau)
-        count = min(int(top / step) + 1, NYQUIST_MAX_POINTS)
-        omega = np.union1d(omega, np.linspace(lo, top, count))
+    order = (~np.isnan(tf.poles)).sum(axis=1) - (~np.isnan(tf.zeros)).sum(axis=1)
+    limit = (order == 0) & (tau == 0)  # biproper, no delay: L tends to its gain k
+
+    # past the top, |L| stays below the threshold < 1 (for a biproper delayed L, between |k| and 1)
+    threshold = np.where((order == 0) & (tau > 0), 0.5 * (1.0 + np.abs(tf.k)), NYQUIST_TAIL)[:, None]
+
+    def tops(w, values):
+        big = ~(np.abs(values) < threshold)
+        last = np.where(big.any(axis=1), w.size - 1 - np.argmax(big[:, ::-1], axis=1), -1)
+        return np.where(limit, w.size - 1, np.minimum(last + 1, w.size - 1))
+
+    top = omega[tops(omega, tf(1j * omega))]
+    if np.any(tau > 0):
+        count = min(int(np.max(top[tau > 0]) / (np.pi / (8 * np.max(tau)))) + 1, NYQUIST_MAX_POINTS)
+        omega = np.union1d(omega, np.linspace(lo, float(np.max(top[tau > 0])), count))
+    values = tf(1j * omega)
+    j_top = np.minimum(np.searchsorted(omega, top), omega.size - 1)
+    beyond = np.arange(omega.size)[None, :] > j_top[:, None]
+    f = 1.0 + np.where(beyond, values[np.arange(n), j_top][:, None], values)
 
     def evaluate(rows, w):
-        return 1.0 + np.stack([tf(1j * row)[0] for row in w])
+        ev = _Rows(tf, np.asarray(rows))
+        return 1.0 + np.stack([ev(1j * w[:, c]) for c in range(w.shape[1])], axis=1)
 
-    f = evaluate([0], omega[None, :])
-    if np.min(np.abs(f)) <= 1e-12:
-        return 1  # a closed-loop pole on the axis: not stable
-    # the tail: 1 + L turns from its value at the top to its value at infinity, 1 + L(j∞), without
-    # circling the origin (|L| < 1/2 beyond the top; for a biproper loop, L(j∞) = k)
-    end = 1.0 + (tf.k[0] if len(p) == len(z) and tau == 0 else 0.0)
-    tail = float(np.angle(end / f[0, -1]))
-    delta = float(_phase_change(evaluate, omega, f)[0]) + tail
+    on_axis = np.min(np.where(beyond, np.inf, np.abs(f)), axis=1) <= 1e-12
+    end = 1.0 + np.where(limit, tf.k, 0.0)
+    tail = np.angle(end / f[np.arange(n), j_top])
+    delta = _phase_change(evaluate, omega, f) + tail
     value = (2 * delta / np.pi - k) / 2
-    count = int(np.round(value))
-    if abs(value - count) > 0.2:
+    count = np.round(value).astype(int)
+    for i in np.flatnonzero(np.abs(value - count) > 0.2):
         result.nyquist_agrees = False
         if len(result.disagreements) < 10:
-            result.disagreements.append({"member": describe(i), "function": "1 + L (Nyquist)",
-                                         "count_not_integer": float(value)})
-    return p_rhp - count
+            result.disagreements.append({"member": describe(int(index[i])), "function": "1 + L (Nyquist)",
+                                         "count_not_integer": float(value[i])})
+    return np.where(on_axis, np.maximum(p_rhp - count, 1), p_rhp - count)

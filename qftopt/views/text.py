@@ -79,6 +79,8 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
                 what = f"pole real part {u['max_real_pole']:+.4g} 1/s"
             elif "undecided" in u:
                 what = f"not decidable ({u['undecided']})"
+            elif "reason" in u:
+                what = u["reason"]
             else:
                 what = f"{u['rhp_zeros']} zeros of 1 + L in the right half plane"
             lines.append(f"    {u['function']}: {what} for {format_member(spec, u['member'])}")

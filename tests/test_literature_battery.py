@@ -91,6 +91,19 @@ def test_fopdt_in_the_published_pid_structure_beats_the_published_pid():
     assert report.verified and r.objective < objective
 
 
+def test_fopdt_with_the_exact_delay_against_the_pade():
+    # fopdt-delay.yaml is fopdt.yaml with k·exp(-td·s)/(s + a) for QFTbx's first-order Padé. The
+    # Padé lags at most 180°, the delay ω·td without bound (6 rad at 50 rad/s, td = 0.12 s): the
+    # exact problem needs more gain (docs/literature.md), and QFTbx's controller, designed on
+    # the Padé plant, misses the stability margin (11) on the exact delay.
+    r = qftopt.solve(_spec("fopdt-delay"), mode="design")
+    assert r.status == "verified" and r.report.stability.method == "nyquist"
+    pade = qftopt.solve(_spec("fopdt"), mode="design")
+    assert r.objective > 1.2 * pade.objective
+    report, _ = _reference(r, "qftbx_pade")
+    assert report.stable and not report.verified and report.worst_margin_db < -0.5
+
+
 @pytest.mark.parametrize("name", ["qft-toolbox-ex1", "acc90-toolbox-ex5", "garcia-sanz-dc-motor"])
 def test_the_published_controllers_structures_are_verified_below_them(name):
     # The QFT Toolbox examples 1 and 5 and Garcia-Sanz's example 2.1 with their published

@@ -30,7 +30,8 @@
 #  - the published PID is in fopdt-published.yaml.
 #  - the delay is exact here: the checker evaluates exp(-td*s) at every frequency and decides
 #    closed-loop stability by the Nyquist criterion on L; QFTbx's controllers are kept as
-#    reference designs, designed for the Pade plant.
+#    reference designs qftbx_pade and qftbx_pade_extended: they were designed for the Pade
+#    plant, so they are no certificate for this problem.
 name: qftbx-fopdt-delay
 description: >
   FOPDT with the exact delay, three uncertain parameters; controller kc (s+z1)(s+z2)/(s+p1);
@@ -83,6 +84,6 @@ specs:
 
 objective: {hf_gain: C}     # = C_k, QFTbx's gain kc
 
-reference_designs:
-  qftbx: {C_k: 0.06393924765496914, C_z1: 2.085174560546875, C_z2: 31.624351671617823, C_p1: 0.01}
-  qftbx_extended: {C_k: 0.06470003492795073, C_z1: 31.259687500000002, C_z2: 2.085174560546875, C_p1: 0.01}
+reference_designs:        # QFTbx's controllers for the Pade plant (fopdt.yaml), judged here on the exact delay
+  qftbx_pade: {C_k: 0.06393924765496914, C_z1: 2.085174560546875, C_z2: 31.624351671617823, C_p1: 0.01}
+  qftbx_pade_extended: {C_k: 0.06470003492795073, C_z1: 31.259687500000002, C_z2: 2.085174560546875, C_p1: 0.01}

@@ -148,7 +148,7 @@ def test_a_neutral_delayed_loop_agrees_with_a_high_order_pade_model():
     spec = qftopt.load_spec("specs/literature/fopdt-delay.yaml")
     family = mem.concat([mem.design_members(spec), mem.random_members(spec, 150, 1)])
     for scale in (1.0, 3.0, 8.0):
-        design = dict(spec.reference_designs["qftbx"])
+        design = dict(spec.reference_designs["qftbx_pade"])
         design["C_k"] *= scale
         result = StabilityResult(stable=True, functions=["T"], members_checked=len(family))
         unstable = nyquist_loop(spec, family, design, lambda i: {}, result, ["T"])

@@ -137,9 +137,15 @@ def test_ranges_are_cut_to_the_measured_range_and_said(tmp_path):
     assert rs.omega.min == pytest.approx(10 ** -0.5) and rs.omega.max == pytest.approx(10 ** 1.5)
     assert any("cut to the measured" in n and "rs" in n for n in spec.notes)
     assert set(rs.omega.grid(200)) <= set(np.logspace(-0.5, 1.5, 21))
-    out = subprocess.run([sys.executable, "-m", "qftopt.cli", "check", str(tmp_path / "x.yaml")],
-                         capture_output=True, text=True)
-    assert out.returncode == 2
+    (tmp_path / "spec.yaml").write_text(__import__("yaml").safe_dump(frd))
+    out = subprocess.run([sys.executable, "-m", "qftopt.cli", "check", str(tmp_path / "spec.yaml"), "--design",
+                          "none", "--json", str(tmp_path / "r.json")], capture_output=True, text=True)
+    assert out.returncode == 2  # no such reference design: one line, exit 2
+    out = subprocess.run([sys.executable, "-m", "qftopt.cli", "solve", str(tmp_path / "spec.yaml"), "--quiet",
+                          "--json", str(tmp_path / "r.json")], capture_output=True, text=True)
+    assert "note: specs[0] (rs): range [0.1, 100] rad/s cut to the measured" in out.stdout
+    notes = __import__("json").loads((tmp_path / "r.json").read_text())["notes"]
+    assert any("cut to the measured" in n for n in notes)
 
 
 def test_bad_measured_data_is_one_line_with_file_and_line(tmp_path):

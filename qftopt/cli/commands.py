@@ -57,7 +57,10 @@ def _cmd_check(args) -> int:
     name, design = _design_from_args(spec, args)
     report = check(spec, design)
     if args.json:
-        write_json(args.json, report.to_dict(), protect=[args.spec])
+        data = report.to_dict()
+        if spec.notes:  # ranges cut to measured data, frequencies moved: what the text's note lines say
+            data["notes"] = list(spec.notes)
+        write_json(args.json, data, protect=[args.spec])
     print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))
     return EXIT_VERIFIED if report.verified else EXIT_NOT_VERIFIED
 
@@ -75,6 +78,8 @@ def _cmd_solve(args) -> int:
                    mode=args.mode)
     print(format_solve(spec, result))
     data = result.to_dict()
+    if spec.notes:
+        data["notes"] = list(spec.notes)
     if args.plots or args.report or args.json:
         from qftopt.report import analyze_all, make_plots, write_report
 

@@ -15,7 +15,7 @@ from qftopt.expressions import expr as ex
 from qftopt.errors import SpecError
 from qftopt.spec.members import Family
 from qftopt.spec.format import MEASURED_KEY, Spec
-from qftopt.expressions.zpk import NotRational, ZpkOps, s_variable
+from qftopt.expressions.zpk import NegativeDelay, NotRational, ZpkOps, s_variable
 
 MAX_CHUNK_ELEMENTS = 16_384
 """Members × frequencies per chunk of :func:`frequency_response` (at least 8 members): the
@@ -196,6 +196,7 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
     cache: dict = {}
     subtrees: dict = {}
     keep = ex.shared_subtrees(nodes.values(), spec.blocks)
+
     def measured(name):
         if measured_as_one:  # its declared poles at the origin stay: 1/s**origin_poles
             return ops.power(s_variable(n), -spec.measured[name].origin_poles)
@@ -206,9 +207,9 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
     for key, node in nodes.items():
         try:
             out[key] = ops.lift(ex.evaluate(node, ops, leaf, subtrees, keep))
-        except NotRational as exc:
-            if "negative delay" in str(exc):
-                raise SpecError(f"{key}: {exc}", "blocks") from None
+        except NegativeDelay as exc:
+            raise SpecError(f"{key}: {exc}", "blocks") from None
+        except NotRational:
             if rational_only:
                 raise
             out[key] = None

@@ -42,6 +42,10 @@ class NotRational(ValueError):
     """The expression has no zero/pole/gain form (a sum of differently delayed terms)."""
 
 
+class NegativeDelay(ValueError):
+    """A delay ``exp(-tau*s)`` with ``tau < 0`` for some member."""
+
+
 class Zpk:
     """Rational functions ``k · Π(s - z) / Π(s - p)``, times ``e^{-delay·s}``, for ``n`` members.
 
@@ -298,7 +302,7 @@ class ZpkOps(Ops):
             raise NotRational("exp() of something other than -tau*s")
         tau = np.where(a.k == 0, 0.0, -a.k)
         if np.any(tau < 0):
-            raise NotRational(f"a negative delay ({tau.min():g} s): exp(-tau*s) needs tau >= 0")
+            raise NegativeDelay(f"a negative delay ({tau.min():g} s): exp(-tau*s) needs tau >= 0")
         if self.pade_order is None:
             empty = np.zeros((self.n, 0), dtype=complex)
             return Zpk(np.ones(self.n), empty, empty, tau)

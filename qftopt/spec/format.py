@@ -370,6 +370,14 @@ class Spec:
         """Scenario names (one unnamed scenario ``""`` if the spec has none)."""
         return list(self.scenarios) or [""]
 
+    def measured_omega(self) -> np.ndarray:
+        """The frequencies measured on every member of every measured block, rad/s."""
+        return _measured_omega(self.measured)
+
+    def measured_in(self, node) -> list:
+        """The measured blocks an expression reaches (through its blocks), sorted."""
+        return sorted(set(self.measured) & _transitive_names(node, self.blocks))
+
     @property
     def delayed(self) -> bool:
         """Whether a spec expression or the loop holds a delay ``exp(-tau*s)``."""

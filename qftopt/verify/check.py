@@ -422,8 +422,8 @@ def _background():
     return _BACKGROUND[1]
 
 
-def _margins_of(spec: Spec, design: dict, family: Family) -> MarginResult:
-    """Worst loop margins of ``L`` over ``family``."""
+def _margins_of(spec: Spec, design: dict, family: Family) -> MarginResult | None:
+    """Worst loop margins of ``L`` over ``family`` (``None`` when ``L`` has no exact form)."""
     with single_blas_thread():
         try:
             tf_loop = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]

@@ -23,11 +23,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from qftopt.errors import SpecError
-from qftopt.expressions import expr as ex
 from qftopt.expressions.zpk import NotRational, Zpk
 from qftopt.spec.members import Family
 from qftopt.evaluate.response import frequency_response, transfer_functions
 from qftopt.spec.format import Spec
+from qftopt.verify.margins import _Rows
 
 SWEEP_PPD = 10
 """Points per decade of the argument-principle sweep."""
@@ -45,6 +45,16 @@ AXIS_RTOL = 1e-10
 CHUNK_ELEMENTS = 2_000_000
 """The argument-principle sweep evaluates members in chunks of at most this many
 member × frequency values, so memory stays bounded for large families."""
+
+NYQUIST_TAIL = 0.5
+"""Above the last frequency where ``|L| ≥ NYQUIST_TAIL``, ``1 + L`` cannot circle the origin:
+its argument is within ±30° (arcsin 0.5). (A biproper delayed ``L`` uses ``(1 + |k|)/2``.)"""
+
+NYQUIST_PPD = 20
+"""Points per decade of the loop's Nyquist sweep (besides the delay's linear spacing)."""
+
+NYQUIST_MAX_POINTS = 200_000
+"""The delay's linear spacing is capped at this many points (``ω_max·tau ≤ 80 000 rad``)."""
 
 
 @dataclass
@@ -262,18 +272,6 @@ def _count(f: np.ndarray, omega: np.ndarray, delta: np.ndarray, k_origin: np.nda
     return np.round((2 * delta / np.pi - np.round(slope)) / 2).astype(int)
 
 
-def _names_deep(node, blocks: dict) -> set:
-    """Every name an expression reaches through its blocks."""
-    out, todo = set(), [node]
-    while todo:
-        for name in ex.names(todo.pop()):
-            if name not in out:
-                out.add(name)
-                if name in blocks:
-                    todo.append(blocks[name])
-    return out
-
-
 def _nyquist_measured(spec, family: Family, design: dict, describe, result: StabilityResult,
                       measured: list) -> np.ndarray:
     """The Nyquist count for a loop with measured blocks, on the measured frequencies only.
@@ -287,11 +285,8 @@ def _nyquist_measured(spec, family: Family, design: dict, describe, result: Stab
     highest measured frequency (above it the data says nothing; the loop is taken to stay
     small). Below the lowest measured frequency the phase is taken as settled.
     """
-    from qftopt.spec.format import _measured_omega
-
-    n = len(family)
     tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]}, measured_as_one=True)["L"]
-    omega = _measured_omega(spec.measured)
+    omega = spec.measured_omega()
     f = 1.0 + frequency_response(spec, family, design, {"L": spec.loop["L"]}, omega)["L"]
     zeros, poles = tf.zeros, tf.poles
     k = np.maximum((poles == 0).sum(axis=1) - (zeros == 0).sum(axis=1), 0)
@@ -320,17 +315,6 @@ def _nyquist_measured(spec, family: Family, design: dict, describe, result: Stab
     return bad
 
 
-NYQUIST_TAIL = 0.5
-"""Above the last frequency where ``|L| ≥ NYQUIST_TAIL``, ``1 + L`` cannot circle the origin:
-its argument is within ±30° (arcsin 0.5). (A biproper delayed ``L`` uses ``(1 + |k|)/2``.)"""
-
-NYQUIST_PPD = 20
-"""Points per decade of the loop's Nyquist sweep (besides the delay's linear spacing)."""
-
-NYQUIST_MAX_POINTS = 200_000
-"""The delay's linear spacing is capped at this many points (``ω_max·tau ≤ 80 000 rad``)."""
-
-
 def nyquist_loop(spec, family: Family, design: dict, describe, result: StabilityResult,
                  functions: list) -> np.ndarray:
     """Stability of ``1 + L`` for every member by the Nyquist criterion; the unstable ones.
@@ -343,14 +327,14 @@ def nyquist_loop(spec, family: Family, design: dict, describe, result: Stability
     Returns
     -------
     array of bool
-        The members whose ``1 + L`` has zeros in the closed right half plane (or that the
-        criterion cannot decide: a jω-axis pole of ``L`` off the origin, or a delayed ``L``
-        that is not strictly proper), recorded in ``result``.
+        The members whose ``1 + L`` has zeros in the closed right half plane, a biproper
+        delayed ``L`` with ``|L(j∞)| ≥ 1`` among them, or that the criterion cannot decide (a
+        jω-axis pole of ``L`` off the origin, an improper ``L``), recorded in ``result``.
     """
     if "L" not in spec.loop:
         raise SpecError(f"{', '.join(functions)}: a closed loop with a delay or a measured block has no finite "
                         "pole list; give loop.L so that stability is decided by the Nyquist criterion on L", "loop")
-    measured = sorted(set(spec.measured) & _names_deep(spec.loop["L"], spec.blocks))
+    measured = spec.measured_in(spec.loop["L"])
     if measured:
         return _nyquist_measured(spec, family, design, describe, result, measured)
     try:
@@ -359,13 +343,10 @@ def nyquist_loop(spec, family: Family, design: dict, describe, result: Stability
         raise SpecError("L must be a rational function times a delay for the Nyquist criterion (a sum of "
                         "differently delayed terms has no zero/pole/gain form)", "loop.L") from None
     n = len(family)
-    bad = np.zeros(n, dtype=bool)
     zeros, poles = tf.zeros, tf.poles
-    at_origin = (poles == 0).sum(axis=1) - (zeros == 0).sum(axis=1)
-    k = np.maximum(at_origin, 0)
+    k = np.maximum((poles == 0).sum(axis=1) - (zeros == 0).sum(axis=1), 0)
     axis = _on_axis(poles) & (poles != 0)
-    p_rhp = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) - 0
-    p_rhp -= (axis & (np.nan_to_num(poles.real, nan=-1.0) > 0)).sum(axis=1)
+    p_rhp = ((np.nan_to_num(poles.real, nan=-1.0) > 0) & ~axis).sum(axis=1)
     order = (~np.isnan(poles)).sum(axis=1) - (~np.isnan(zeros)).sum(axis=1)
     # A biproper delayed L tends to k·e^{-jωτ}: with |k| < 1 the count is exact (1 + L ends in a
     # disc about 1 that misses the origin, on the axis and on the large half circle); with |k| ≥ 1
@@ -404,8 +385,6 @@ def _nyquist_members(tf: Zpk, k: np.ndarray, p_rhp: np.ndarray, result: Stabilit
     principal argument to ``1 + L(j∞)``. A count far from an integer is recorded; ``1 + L``
     zero on the sweep counts as a right-half-plane zero (not stable).
     """
-    from qftopt.verify.margins import _Rows
-
     n = len(tf)
     mags = np.abs(np.concatenate([tf.zeros, tf.poles], axis=1))
     mags = np.where(np.isfinite(mags) & (mags > 0), mags, np.nan)

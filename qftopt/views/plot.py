@@ -106,9 +106,7 @@ def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
         ax.clabel(cs, fmt={0.0: f"B({b.omega:g})"}, fontsize=8, inline=True)
         ax.contourf(b.phase_deg, mags, dist.T, levels=[-1e4, 0.0], colors=[c], alpha=0.06)
     if spec.measured:  # the nominal loop where it is measured
-        from qftopt.spec.format import _measured_omega
-
-        w = _measured_omega(spec.measured)
+        w = spec.measured_omega()
     else:
         w = log_grid(min(0.1, bounds.omega[0] / 2), max(1000.0, bounds.omega[-1] * 2), 100)
     loop = nominal_loop(spec, spec.validate_design(design), st, w)

@@ -187,9 +187,7 @@ def resolve(spec: Spec, settings: ViewSettings | None = None) -> ViewSettings:
     if not freqs or any(not np.isfinite(w) or w <= 0 for w in freqs):
         raise SpecError("expected positive design frequencies (rad/s)", "views.design_frequencies", file=spec.file)
     if spec.measured:  # measured data is known at its frequencies only: the nearest measured ones
-        from qftopt.spec.format import _measured_omega
-
-        data = _measured_omega(spec.measured)
+        data = spec.measured_omega()
         freqs = tuple(sorted({float(data[np.abs(np.log(data / w)).argmin()]) for w in freqs}))
     return replace(s, design_frequencies=tuple(sorted(freqs)), nodes=nodes)
 

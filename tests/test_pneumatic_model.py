@@ -314,3 +314,61 @@ def test_end_stop_contains_piston():
     assert res.x_p[-1] == pytest.approx(p.x_max + p.A * (p.Ps - p.Pa) / p.k_stop, abs=1e-6)
     assert res.P1[-1] == pytest.approx(p.Ps, rel=1e-4) and res.P2[-1] == pytest.approx(p.Pa, rel=1e-4)
     assert np.all(res.x[:, 2:4] > 0)
+
+
+# ---------------------------------------------------------------------------
+# the simulation's fast paths give what the plain formulas give
+# ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("params", [P_DEFAULT, PneumaticParams.from_mapping({"x_leak": 2e-7, "r_lin": 0.97})])
+def test_scalar_right_hand_side_matches_the_vectorized_orifice_law(params):
+    # eq. (1) written out from mass_flows (the vectorized orifice law (2)), the stop force and
+    # the saturated spool command: the scalar right-hand side agrees on random states,
+    # across the choked/subsonic/linearized regimes, both valve directions and the stops
+    p = params
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        x = np.array([rng.uniform(-0.3, 0.3), rng.normal() * 0.2, rng.uniform(0.3 * p.Pa, p.Ps),
+                      rng.uniform(0.3 * p.Pa, p.Ps), rng.normal() * 1e-3])
+        u, F = rng.normal() * 15, rng.normal() * 50
+        m1, m2 = mass_flows(x, p)
+        V1 = max(p.V10 + p.A * x[0], p.V_min)
+        V2 = max(p.V20 - p.A * x[0], p.V_min)
+        stop = 0.0
+        if x[0] > p.x_max:
+            stop = min(0.0, -p.k_stop * (x[0] - p.x_max) - p.c_stop * x[1])
+        elif x[0] < p.x_min:
+            stop = max(0.0, p.k_stop * (p.x_min - x[0]) - p.c_stop * x[1])
+        gRT = p.gamma * p.R * p.T
+        want = [x[1], (-p.b * x[1] + p.A * (x[2] - x[3]) - F + stop) / p.M,
+                gRT / V1 * m1 - p.alpha * p.gamma * x[2] * p.A / V1 * x[1],
+                -gRT / V2 * m2 + p.alpha * p.gamma * x[3] * p.A / V2 * x[1],
+                (np.clip(p.kv * np.clip(u, -p.u_max, p.u_max), -p.xv_max, p.xv_max) - x[4]) / p.tau_v]
+        np.testing.assert_allclose(derivatives(0.0, x, u, F, p), want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+def test_controller_evaluations_agree():
+    ctrl = pi_pressure_feedback_controller(**HAND)
+    rng = np.random.default_rng(4)
+    XC = rng.normal(size=(50, ctrl.n_states))
+    W = rng.normal(size=(50, 3)) * [1e-2, 1e-2, 1e4]
+    for xc, w in zip(XC, W):
+        u, dxc = ctrl.evaluate(xc, w)
+        assert u == ctrl.output(xc, w)
+        np.testing.assert_array_equal(dxc, ctrl.deriv(xc, w))
+    np.testing.assert_allclose(ctrl.outputs(XC, W), [ctrl.output(xc, w) for xc, w in zip(XC, W)], rtol=1e-13,
+                               atol=1e-13)
+
+
+def test_recorded_command_is_the_controller_output_at_each_sample():
+    # u_cmd is computed for all samples at once after the integration: it must be the
+    # controller's output for the recorded states and the reference at each sample
+    # (right-continuous: after the step at its time)
+    p = P_DEFAULT
+    ctrl = pi_pressure_feedback_controller(**HAND)
+    te = np.linspace(0.0, 0.5, 101)  # the step at 0.05 s is a sample
+    res = simulate(p, ctrl, (0.0, 0.5), reference=Step(0.05, 2e-3), t_eval=te)
+    assert res.success
+    want = [ctrl.output(xc, [r, x[0], x[2] - x[3]]) for xc, r, x in zip(res.xc, res.reference, res.x)]
+    np.testing.assert_allclose(res.u_cmd, want, rtol=1e-12, atol=1e-12)
+    assert res.reference[10] == 2e-3 and res.reference[9] == 0.0

@@ -143,6 +143,60 @@ def test_pi_only_loop_penetrates_b35_or_b45(paper_spec, pi_only, bounds_pi, pape
     assert not dist.met and 30 < dist.omega < 50
 
 
+def _segments_one_phase_at_a_time(margin_fn, phase_deg, edges):
+    """The allowed intervals by their definition: per phase, one loop value inside each
+    segment between consecutive distinct edges (20 dB beyond the outer ones) decides it."""
+    out = []
+    for i, e in enumerate(edges):
+        e = np.unique(e[np.isfinite(e)])
+        pts = np.concatenate([[-np.inf], e, [np.inf]])
+        mids = np.concatenate([[e[0] - 20.0] if len(e) else [0.0], (e[1:] + e[:-1]) / 2,
+                               [e[-1] + 20.0] if len(e) else []])
+        ok = margin_fn(10 ** (mids / 20) * np.exp(1j * np.radians(phase_deg[i]))) >= 0
+        iv = []
+        for s, good in enumerate(ok):
+            if good and iv and iv[-1][1] == pts[s]:
+                iv[-1] = (iv[-1][0], float(pts[s + 1]))
+            elif good:
+                iv.append((float(pts[s]), float(pts[s + 1])))
+        out.append(iv)
+    return out
+
+
+@pytest.mark.parametrize("chunk", [bd._CHUNK, 5000])  # one block per width, and many blocks
+def test_segments_of_all_phases_at_once_equal_one_phase_at_a_time(bounds_hand, paper_spec, monkeypatch, chunk):
+    monkeypatch.setattr(bd, "_CHUNK", chunk)
+    tpl = bounds_hand.template
+    phase = bounds_hand.phase_deg
+    st = resolve(paper_spec)
+    checked = 0
+    for k, item in enumerate(paper_spec.specs):
+        for j in (0, 4, 7):
+            if item.kind == "spread":
+                edges = bd._spread_edges(tpl, k, j, phase, st.magnitude_range_db)
+            else:
+                edges = bd._quadratic_edges(tpl, k, j, phase)
+            fn = (lambda loop, k=k, j=j: bd.margins(tpl, k, j, loop))
+            got = bd._segments(fn, phase, edges, len(tpl.family))
+            assert got == _segments_one_phase_at_a_time(fn, phase, edges)
+            checked += sum(len(iv) != 1 or iv[0] != (-np.inf, np.inf) for iv in got)
+    assert checked > 500  # phases with a bound, not only the all-allowed ones
+
+
+def test_template_margins_are_the_worst_member_in_db(bounds_hand, paper_spec):
+    tpl = bounds_hand.template
+    rng = np.random.default_rng(2)
+    loop = 10 ** (rng.uniform(-30, 40, (7, 11)) / 20) * np.exp(1j * rng.uniform(-2 * np.pi, 0, (7, 11)))
+    for k, item in enumerate(paper_spec.specs):
+        j = 5
+        a, b, c, d = (x[:, j][:, None, None] for x in tpl.coeffs[k])
+        f = 20 * np.log10(np.abs((a + b * loop) / (c + d * loop)))  # each member's |f| in dB
+        lv = tpl.level[k][j]
+        want = {"upper": lambda: 20 * np.log10(lv) - f.max(axis=0), "lower": lambda: f.min(axis=0) - 20 * np.log10(lv),
+                "spread": lambda: lv - (f.max(axis=0) - f.min(axis=0))}[item.kind]()
+        np.testing.assert_allclose(bd.margins(tpl, k, j, loop), want, rtol=0, atol=1e-12)
+
+
 def test_bounds_reject_a_spec_not_bilinear_in_the_controller(raw, hand):
     raw["blocks"]["Tsq"] = "T*T"
     raw["specs"].append({"name": "sq", "kind": "upper", "expr": "Tsq", "bound": 2, "omega": {"min": 1, "max": 10}})

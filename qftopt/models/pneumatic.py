@@ -29,6 +29,7 @@ Both are positive for ``x_v > 0`` and negative for ``x_v < 0``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
@@ -518,18 +519,50 @@ def derivatives(t: float, x, u: float, Fd: float, params: PneumaticParams) -> np
     numpy.ndarray, shape (5,)
         ``dx/dt``.
     """
-    p = params
     x_p, v_p, P1, P2, xv = (float(v) for v in x)
+    return np.array(plant_rhs(params)(x_p, v_p, P1, P2, xv, float(u), float(Fd)))
+
+
+@functools.lru_cache(maxsize=64)
+def plant_rhs(params: PneumaticParams) -> Callable[..., tuple]:
+    """Eq. (1) as a function of plain floats, ``f(x_p, v_p, P1, P2, x_v, u, Fd) -> (dx_p, dv_p,
+    dP1, dP2, dx_v)``, with the parameters' derived constants (flow coefficient, ``f(r_lin)``,
+    ``gamma R T``) computed once; :func:`derivatives` and :func:`simulate` evaluate it. The
+    arithmetic is that of :func:`_mass_flows_scalar`, :func:`stop_force` and
+    :func:`spool_command`, in the same order."""
+    p = params
     c = p.flow_coefficient
-    m1, m2 = _mass_flows_scalar(P1, P2, xv, p, c)
-    V1 = max(p.V10 + p.A * x_p, p.V_min)
-    V2 = max(p.V20 - p.A * x_p, p.V_min)
+    Pcr, rl = p.Pcr, p.r_lin
+    fl = float(flow_function(rl, Pcr))
+    Ps, Pa, x_leak = p.Ps, p.Pa, p.x_leak
+    V10, V20, A, V_min = p.V10, p.V20, p.A, p.V_min
     gRT = p.gamma * p.R * p.T
-    dv = (-p.b * v_p + p.A * (P1 - P2) - Fd + stop_force(x_p, v_p, p)) / p.M
-    dP1 = gRT / V1 * m1 - p.alpha * p.gamma * P1 * p.A / V1 * v_p
-    dP2 = -gRT / V2 * m2 + p.alpha * p.gamma * P2 * p.A / V2 * v_p
-    dxv = (spool_command(u, p) - xv) / p.tau_v
-    return np.array([v_p, dv, dP1, dP2, dxv])
+    ag = p.alpha * p.gamma
+    b, M, tau_v = p.b, p.M, p.tau_v
+    x_max, x_min, k_stop, c_stop = p.x_max, p.x_min, p.k_stop, p.c_stop
+    u_max, kv, xv_max = p.u_max, p.kv, p.xv_max
+    edge = _edge
+
+    def f(x_p: float, v_p: float, P1: float, P2: float, xv: float, u: float, Fd: float) -> tuple:
+        a_pos, a_neg = max(xv, 0.0) + x_leak, max(-xv, 0.0) + x_leak
+        m1 = edge(a_pos, Ps, P1, c, Pcr, rl, fl) - edge(a_neg, P1, Pa, c, Pcr, rl, fl)
+        m2 = edge(a_pos, P2, Pa, c, Pcr, rl, fl) - edge(a_neg, Ps, P2, c, Pcr, rl, fl)
+        V1 = max(V10 + A * x_p, V_min)
+        V2 = max(V20 - A * x_p, V_min)
+        if x_p > x_max:
+            fs = min(0.0, -k_stop * (x_p - x_max) - c_stop * v_p)
+        elif x_p < x_min:
+            fs = max(0.0, k_stop * (x_min - x_p) - c_stop * v_p)
+        else:
+            fs = 0.0
+        dv = (-b * v_p + A * (P1 - P2) - Fd + fs) / M
+        dP1 = gRT / V1 * m1 - ag * P1 * A / V1 * v_p
+        dP2 = -gRT / V2 * m2 + ag * P2 * A / V2 * v_p
+        us = min(max(u, -u_max), u_max)
+        dxv = (min(max(kv * us, -xv_max), xv_max) - xv) / tau_v
+        return v_p, dv, dP1, dP2, dxv
+
+    return f
 
 
 # ---------------------------------------------------------------------------
@@ -785,6 +818,14 @@ class LTIController:
 
     def deriv(self, xc, w) -> np.ndarray:
         return self.A @ xc + self.B @ w
+
+    def evaluate(self, xc, w) -> tuple:
+        """``(output(xc, w), deriv(xc, w))`` in one call (the same arithmetic)."""
+        return float((self.C @ xc + self.D @ w)[0]), self.A @ xc + self.B @ w
+
+    def outputs(self, XC, W) -> np.ndarray:
+        """:meth:`output` at many points at once: states ``XC`` (N, n), inputs ``W`` (N, 3)."""
+        return np.asarray(XC, dtype=float) @ self.C[0] + np.asarray(W, dtype=float) @ self.D[0]
 
 
 def pi_pressure_feedback_controller(Kp: float, Ki: float, K_PL: float = 0.0, tau_HP: float = 1.0 / 15.0,
@@ -1051,21 +1092,37 @@ def simulate(params: PneumaticParams, controller, t_span: tuple[float, float], x
                 xc0 = np.zeros(nc)  # inputs at t0 admit no rest state (e.g. step at t0)
         xc0 = np.asarray(xc0, dtype=float).reshape(nc)
 
+        # the controller's output and state derivative at (t, y), remembered for the last
+        # point asked: solve_ivp evaluates the four voltage events at the same (t, y)
+        # (and the input segment, which decides the reference's side of a step)
+        memo: list = [None, None]
+
+        def control_at(t, y):
+            key = (t, seg[0], seg[1], y.tobytes())
+            if memo[0] != key:
+                w = np.array([r_fun(_sig_t(t)), y[0], y[2] - y[3]])
+                memo[0], memo[1] = key, controller.evaluate(y[5:], w)
+            return memo[1]
+
         def u_of(t, y):
-            w = np.array([r_fun(_sig_t(t)), y[0], y[2] - y[3]])
-            return controller.output(y[5:], w), w
+            return control_at(t, y)[0]
     else:
         xc0 = np.zeros(0)
 
         def u_of(t, y):
-            return float(controller(t, y[:5])), None
+            return float(controller(t, y[:5]))
+
+    plant = plant_rhs(p)
 
     def rhs(t, y):
-        u, w = u_of(t, y)
-        dx = derivatives(t, y[:5], u, d_fun(_sig_t(t)), p)
+        x_p, v_p, P1, P2, xv = y[:5].tolist()
         if nc:
-            return np.concatenate([dx, controller.deriv(y[5:], w)])
-        return dx
+            u, dxc = control_at(t, y)
+            out = np.empty(5 + nc)
+            out[:5] = plant(x_p, v_p, P1, P2, xv, u, float(d_fun(_sig_t(t))))
+            out[5:] = dxc
+            return out
+        return np.array(plant(x_p, v_p, P1, P2, xv, u_of(t, y), float(d_fun(_sig_t(t)))))
 
     if atol is None:
         atol = np.concatenate([[1e-9, 1e-8, 1e-3, 1e-3, 1e-11], np.full(nc, 1e-10)])
@@ -1097,10 +1154,10 @@ def simulate(params: PneumaticParams, controller, t_span: tuple[float, float], x
         _ev("choke 1->a", edge_ratio_event("e1"), p.Ps),
         _ev("choke s->2", edge_ratio_event("s2"), p.Ps),
         _ev("choke 2->a", edge_ratio_event("e2"), p.Ps),
-        _ev("spool cmd +lim", lambda t, y: p.kv * u_of(t, y)[0] - p.xv_max, p.xv_max),
-        _ev("spool cmd -lim", lambda t, y: p.kv * u_of(t, y)[0] + p.xv_max, p.xv_max),
-        _ev("u +lim", lambda t, y: u_of(t, y)[0] - p.u_max, p.u_max),
-        _ev("u -lim", lambda t, y: u_of(t, y)[0] + p.u_max, p.u_max),
+        _ev("spool cmd +lim", lambda t, y: p.kv * u_of(t, y) - p.xv_max, p.xv_max),
+        _ev("spool cmd -lim", lambda t, y: p.kv * u_of(t, y) + p.xv_max, p.xv_max),
+        _ev("u +lim", lambda t, y: u_of(t, y) - p.u_max, p.u_max),
+        _ev("u -lim", lambda t, y: u_of(t, y) + p.u_max, p.u_max),
         _ev("stop max", lambda t, y: y[0] - p.x_max, stroke),
         _ev("stop min", lambda t, y: y[0] - p.x_min, stroke),
     ]
@@ -1199,7 +1256,11 @@ def simulate(params: PneumaticParams, controller, t_span: tuple[float, float], x
     Y_ = np.vstack(ys) if ys else y[None, :]
     X = Y_[:, :5]
     XC = Y_[:, 5:]
-    u_cmd = np.array([u_of(ti, yi)[0] for ti, yi in zip(T_, Y_)])
+    if is_lti:
+        r_in = np.array([r_fun(_sig_t(ti)) for ti in T_.tolist()])
+        u_cmd = controller.outputs(XC, np.column_stack([r_in, X[:, 0], X[:, 2] - X[:, 3]]))
+    else:
+        u_cmd = np.array([u_of(ti, yi) for ti, yi in zip(T_, Y_)])
     u_app = np.clip(u_cmd, -p.u_max, p.u_max)
     m1, m2 = mass_flows(X, p)
     return SimulationResult(

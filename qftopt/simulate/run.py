@@ -62,6 +62,12 @@ class OffsetController(pm.LTIController):
     def deriv(self, xc, w) -> np.ndarray:
         return super().deriv(xc, np.asarray(w, dtype=float) - self.offset)
 
+    def evaluate(self, xc, w) -> tuple:
+        return super().evaluate(xc, np.asarray(w, dtype=float) - self.offset)
+
+    def outputs(self, XC, W) -> np.ndarray:
+        return super().outputs(XC, np.asarray(W, dtype=float) - self.offset)
+
 
 @dataclass(frozen=True)
 class Staircase:
@@ -142,13 +148,13 @@ def _linear_response(Acl, Bcl, Ccl, h: float, u: np.ndarray) -> np.ndarray:
     big[:n, :n], big[:n, n:] = Acl * h, Bcl * h
     E = expm(big)
     Phi, Gam = E[:n, :n], E[:n, n:]
+    drive = np.asarray(u, dtype=float) @ Gam.T  # Gam u[k] for every k at once
+    X = np.empty((len(u), n))
     x = np.zeros(n)
-    y = np.empty(len(u))
-    c = Ccl[0]
     for k in range(len(u)):
-        y[k] = c @ x
-        x = Phi @ x + Gam @ u[k]
-    return y
+        X[k] = x
+        x = Phi @ x + drive[k]
+    return X @ Ccl[0]
 
 
 def _zoh_runs(p, ctrl: pm.LTIController, lin, x0, xc0, offset, ref, dist, grid, Ts):

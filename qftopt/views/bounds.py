@@ -142,15 +142,15 @@ def margins(tpl: Template, k: int, j: int, loop) -> np.ndarray:
     """
     loop = np.asarray(loop, dtype=complex)
     a, b, c, d = (x[:, j].reshape((-1,) + (1,) * loop.ndim) for x in tpl.coeffs[k])
-    with np.errstate(all="ignore"):
-        f = 20 * np.log10(np.abs((a + b * loop) / (c + d * loop)))
     item = tpl.spec.specs[k]
     lv = tpl.level[k][j]
-    if item.kind == "upper":
-        return 20 * np.log10(lv) - np.max(f, axis=0)
-    if item.kind == "lower":
-        return np.min(f, axis=0) - 20 * np.log10(lv)
-    return lv - (np.max(f, axis=0) - np.min(f, axis=0))
+    with np.errstate(all="ignore"):  # the logarithm after the extreme member: it is monotonic
+        f = np.abs((a + b * loop) / (c + d * loop))
+        if item.kind == "upper":
+            return 20 * np.log10(lv) - 20 * np.log10(np.max(f, axis=0))
+        if item.kind == "lower":
+            return 20 * np.log10(np.min(f, axis=0)) - 20 * np.log10(lv)
+        return lv - (20 * np.log10(np.max(f, axis=0)) - 20 * np.log10(np.min(f, axis=0)))
 
 
 @dataclass
@@ -204,30 +204,85 @@ class Bound:
         return np.array([iv[-1][0] if iv and iv[-1][1] == np.inf else np.inf for iv in self.intervals])
 
 
-def _segments(margin_fn, phase_deg: np.ndarray, edges: list) -> list:
-    """Allowed intervals per phase from candidate boundary magnitudes (dB)."""
-    out = []
-    for i, e in enumerate(edges):
-        e = np.unique(e[np.isfinite(e)])
-        pts = np.concatenate([[-np.inf], e, [np.inf]])
-        mids = np.concatenate([[e[0] - 20.0] if len(e) else [0.0], (e[1:] + e[:-1]) / 2, [e[-1] + 20.0] if len(e) else []])
-        loop = 10 ** (mids / 20) * np.exp(1j * np.radians(phase_deg[i]))
-        ok = margin_fn(i, loop) >= 0
-        iv = []
-        for s, good in enumerate(ok):
-            if not good:
-                continue
-            lo, hi = pts[s], pts[s + 1]
-            if iv and iv[-1][1] == lo:
-                iv[-1] = (iv[-1][0], hi)
-            else:
-                iv.append((float(lo), float(hi)))
-        out.append(iv)
+def _segments(margin_fn, phase_deg: np.ndarray, edges: np.ndarray, members: int = 1) -> list:
+    """Allowed intervals per phase from candidate boundary magnitudes.
+
+    Parameters
+    ----------
+    margin_fn : callable
+        Nominal-loop values (phases, n) → margins in dB, same shape.
+    phase_deg : numpy.ndarray
+    edges : numpy.ndarray
+        Candidate boundary magnitudes, dB, one row per phase (non-finite entries are none).
+    members : int
+        Template members behind one margin value (sets the evaluation's chunk size).
+
+    Returns
+    -------
+    list
+        Per phase, the allowed ``(low_db, high_db)`` intervals. Between consecutive distinct
+        edges (and 20 dB beyond the outer ones) one loop value decides its segment; the phases
+        are evaluated together, in blocks of at most :data:`_CHUNK` member × value pairs.
+    """
+    e = np.sort(np.where(np.isfinite(edges), edges, np.nan), axis=1)
+    if e.shape[1] > 1:  # distinct values per row, ascending, then nan (np.unique row by row)
+        e[:, 1:][e[:, 1:] == e[:, :-1]] = np.nan
+        e = np.sort(e, axis=1)
+    n = np.sum(np.isfinite(e), axis=1)
+    rows, width = len(n), int(n.max(initial=0)) + 1
+    pts = np.full((rows, width + 1), np.nan)  # segment s of row i: pts[i, s] .. pts[i, s + 1]
+    pts[:, 0] = -np.inf
+    pts[:, 1:width] = e[:, :width - 1]
+    pts[np.arange(rows), n + 1] = np.inf
+    mids = np.full((rows, width), np.nan)
+    mids[:, 0] = np.where(n > 0, e[:, 0] - 20.0, 0.0) if e.shape[1] else 0.0
+    if width > 2:
+        mids[:, 1:width - 1] = (e[:, 1:width - 1] + e[:, :width - 2]) / 2
+    top = n > 0
+    mids[np.nonzero(top)[0], n[top]] = e[top, n[top] - 1] + 20.0
+    with np.errstate(invalid="ignore"):
+        loop = 10 ** (mids / 20) * np.exp(1j * np.radians(phase_deg))[:, None]
+    # rows in order of their number of edges, a block at a time (little padding, bounded memory)
+    ok = np.zeros((rows, width), dtype=bool)
+    order = np.argsort(n, kind="stable")
+    i = 0
+    while i < rows:
+        j = i + 1
+        while j < rows and (j + 1 - i) * (int(n[order[j]]) + 1) * members <= _CHUNK:
+            j += 1
+        block = order[i:j]
+        w = int(n[block[-1]]) + 1
+        ok[block, :w] = margin_fn(loop[block, :w]) >= 0
+        i = j
+    ok &= np.arange(width)[None, :] <= n[:, None]
+    # runs of allowed segments: (row, first segment) and (row, last segment) pair up in order
+    pad = np.zeros((rows, 1), dtype=bool)
+    starts = ok & ~np.hstack([pad, ok[:, :-1]])
+    ends = ok & ~np.hstack([ok[:, 1:], pad])
+    r0, c0 = np.nonzero(starts)
+    _, c1 = np.nonzero(ends)
+    lo, hi = pts[r0, c0].tolist(), pts[r0, c1 + 1].tolist()
+    out = [[] for _ in range(rows)]
+    for r, a, b in zip(r0.tolist(), lo, hi):
+        out[r].append((a, b))
     return out
 
 
-def _quadratic_edges(tpl: Template, k: int, j: int, phase: np.ndarray) -> list:
-    """Magnitudes (dB) where some member's quadratic changes sign, per phase."""
+_CHUNK = 1 << 18
+"""Most template-member × loop-value pairs one margin evaluation holds (4 MiB of complex values)."""
+
+
+def _by_rows(margin_fn, loop: np.ndarray, members: int) -> np.ndarray:
+    """``margin_fn(loop)`` for a 2-D ``loop``, evaluated a block of rows at a time so that no
+    block holds more than :data:`_CHUNK` member × value pairs."""
+    step = max(1, _CHUNK // max(1, members * loop.shape[1]))
+    if step >= loop.shape[0]:
+        return margin_fn(loop)
+    return np.vstack([margin_fn(loop[i:i + step]) for i in range(0, loop.shape[0], step)])
+
+
+def _quadratic_edges(tpl: Template, k: int, j: int, phase: np.ndarray) -> np.ndarray:
+    """Magnitudes (dB) where some member's quadratic changes sign: one row per phase (nan: none)."""
     a, b, c, d = (x[:, j][:, None] for x in tpl.coeffs[k])
     w2 = tpl.level[k][j] ** 2
     e = np.exp(1j * np.radians(phase))[None, :]
@@ -242,14 +297,15 @@ def _quadratic_edges(tpl: Template, k: int, j: int, phase: np.ndarray) -> list:
         r2 = qc / q
         roots = np.concatenate([r1, r2], axis=0)
         roots_db = np.where(roots > 0, 20 * np.log10(np.abs(roots)), np.nan)
-    return [roots_db[:, i] for i in range(len(phase))]
+    return roots_db.T
 
 
-def _spread_edges(tpl: Template, k: int, j: int, phase: np.ndarray, mag_range: tuple) -> list:
-    """Magnitudes (dB) where the spread margin changes sign, per phase (grid + bisection)."""
+def _spread_edges(tpl: Template, k: int, j: int, phase: np.ndarray, mag_range: tuple) -> np.ndarray:
+    """Magnitudes (dB) where the spread margin changes sign (grid + bisection): one row per phase,
+    padded with nan."""
     grid = np.arange(mag_range[0], mag_range[1] + 0.5, 0.5)
     e = np.exp(1j * np.radians(phase))[:, None]
-    m = margins(tpl, k, j, 10 ** (grid[None, :] / 20) * e)
+    m = _by_rows(lambda loop: margins(tpl, k, j, loop), 10 ** (grid[None, :] / 20) * e, tpl.coeffs[k][0].shape[0])
     sign = m >= 0
     pi, gi = np.where(sign[:, 1:] != sign[:, :-1])
     lo, hi = grid[gi], grid[gi + 1]
@@ -260,10 +316,11 @@ def _spread_edges(tpl: Template, k: int, j: int, phase: np.ndarray, mag_range: t
         ok = margins(tpl, k, j, 10 ** (mid / 20) * ph) >= 0
         same = ok == ok_lo
         lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-    edges = [[] for _ in phase]
-    for p, v in zip(pi, (lo + hi) / 2):
-        edges[p].append(v)
-    return [np.array(x) for x in edges]
+    counts = np.bincount(pi, minlength=len(phase))
+    edges = np.full((len(phase), int(counts.max(initial=0))), np.nan)
+    slot = np.arange(len(pi)) - np.repeat(np.cumsum(counts) - counts, counts)  # pi is sorted
+    edges[pi, slot] = (lo + hi) / 2
+    return edges
 
 
 @dataclass
@@ -345,10 +402,10 @@ def compute_bounds(spec: Spec, design: dict, settings: ViewSettings | None = Non
             else:
                 edges = _quadratic_edges(tpl, k, j, phase)
 
-            def fn(i, loop, k=k):
+            def fn(loop, k=k):
                 return margins(tpl, k, j, loop)
 
-            iv = _segments(fn, phase, edges)
+            iv = _segments(fn, phase, edges, tpl.coeffs[k][0].shape[0])
             per_spec[item.name].append(Bound(item.name, float(w), phase, iv))
             combined = [_intersect(x, y) for x, y in zip(combined, iv)]
         inter.append(Bound("intersection", float(w), phase, combined))

@@ -27,7 +27,11 @@ from qftopt.evaluate.response import bound_response, db, frequency_response  # n
 from qftopt.spec.format import Spec, log_grid  # noqa: E402
 from qftopt.views.settings import ViewSettings, nichols_phase, nominal_loop, resolve  # noqa: E402
 
-plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100})
+# Titles at the top of their axes (``axes.titley`` 1.0, matplotlib's own place for them when no
+# tick labels sit on top): left automatic, matplotlib measures every tick label of the axes at
+# each draw to decide it.
+plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100,
+                     "axes.titley": 1.0})
 
 
 def _colors(n: int) -> list:

@@ -285,6 +285,21 @@ def test_time_figures_hand_against_pi_only(paper_spec, analyses):
 # ----------------------------------------------------------------------------- plots and report
 
 
+def test_a_figure_gives_the_same_bytes_in_another_process():
+    # no time stamp and fixed SVG element ids: the same figure is the same file
+    import hashlib
+    import subprocess
+    import sys
+
+    code = ("import hashlib; from qftopt.views import plot; f, ax = plot.plt.subplots(); "
+            "ax.semilogx([1, 10, 100], [3, 1, 2], label='L'); ax.fill_between([1, 10, 100], [0, 1, 0], [1, 2, 1]); "
+            "ax.legend(); ax.set_title('t'); r = plot.render(f); "
+            "print(*(hashlib.sha256(r[k]).hexdigest() for k in ('png', 'svg')))")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+            for _ in range(2)]
+    assert runs[0] == runs[1] and len(runs[0].split()) == 2
+
+
 def test_plots_write_png_and_svg_with_checked_data(paper_spec, hand, analyses, tmp_path):
     a = analyses["hand"]
     fig, data = plot.nichols(paper_spec, hand, a["bounds"])

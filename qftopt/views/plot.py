@@ -30,8 +30,12 @@ from qftopt.views.settings import ViewSettings, nichols_phase, nominal_loop, res
 # Titles at the top of their axes (``axes.titley`` 1.0, matplotlib's own place for them when no
 # tick labels sit on top): left automatic, matplotlib measures every tick label of the axes at
 # each draw to decide it.
+# ``svg.hashsalt`` fixed: the SVG's element ids are then the same for the same figure.
 plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100,
-                     "axes.titley": 1.0})
+                     "axes.titley": 1.0, "svg.hashsalt": "qftopt"})
+
+_METADATA = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
+"""Per format, metadata left out so that the same figure gives the same bytes (no time stamp)."""
 
 
 def _colors(n: int) -> list:
@@ -65,7 +69,7 @@ def render(fig, formats=FORMATS, dpi: float = FILE_DPI) -> dict:
     out = {}
     for ext in formats:
         buf = io.BytesIO()
-        fig.savefig(buf, format=ext, dpi=dpi)
+        fig.savefig(buf, format=ext, dpi=dpi, metadata=_METADATA.get(ext))
         out[ext] = buf.getvalue()
     plt.close(fig)
     return out
@@ -85,7 +89,7 @@ def save(fig, base: str, protect=()) -> list:
 def figure_bytes(fig, fmt: str = "png", dpi: float = 90) -> bytes:
     """The figure rendered to bytes (for embedding); the figure stays open."""
     buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=dpi)
+    fig.savefig(buf, format=fmt, dpi=dpi, metadata=_METADATA.get(fmt))
     return buf.getvalue()
 
 

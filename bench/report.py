@@ -5,9 +5,12 @@ from a checkout of that git revision too, alternating with the working tree (so 
 same machine load); the figures are the medians of wall and CPU time (user + system, the
 process and its workers) and the ratio working tree / baseline. ``--phases`` times, in one
 more process per tree, the stages one after the other: imports, solve, the designs' analyses
-(bounds, prefilter, steps), the figures and simulations, writing.
+(bounds, prefilter, steps), the figures and simulations, writing. ``--parts`` times, ``--runs``
+times per tree in alternating processes, two pieces after a warm-up in the same process: the 17
+nonlinear runs of the paper's optimum (``simulate_design``, fitted prefilter) and its QFT bounds
+(``compute_bounds``).
 
-    python bench/report.py [--runs 5] [--baseline REV] [--phases] [--spec specs/paper.yaml]
+    python bench/report.py [--runs 5] [--baseline REV] [--phases] [--parts] [--spec specs/paper.yaml]
 """
 
 from __future__ import annotations
@@ -55,6 +58,25 @@ write_report(spec, designs, os.path.join(d, "r.html"), optimum_name="optimum", a
 mark("writing")
 '''
 
+PARTS = r'''
+import sys, time
+import qftopt
+from qftopt.simulate import run as sr
+from qftopt.simulate.section import parse_simulation
+from qftopt.views import bounds as bd, prefilter as pf
+from qftopt.views.settings import resolve
+spec = qftopt.load_spec(sys.argv[1])
+d = {"Kp": 14.5588, "Ki": 22.26, "K_PL": 8.941e-07, "tau_HP": 0.03339}  # the optimum, as printed by solve
+sim = parse_simulation(spec)
+pre = pf.fit_prefilter(spec, d, resolve(spec, None))
+sr.simulate_design(spec, d, "optimum", next(iter(sim.scenarios)), pre, sim, None, quiet=True)
+t = time.perf_counter(); sr.simulate_design(spec, d, "optimum", None, pre, sim, None, quiet=True)
+a = time.perf_counter() - t
+bd.compute_bounds(spec, spec.reference_designs["hand"])
+t = time.perf_counter(); bd.compute_bounds(spec, d); b = time.perf_counter() - t
+print(f"{a:.4f}\t{b:.4f}")
+'''
+
 
 def checkout(rev: str) -> str:
     """A temporary worktree of ``rev`` (removed at exit by the caller)."""
@@ -87,11 +109,21 @@ def phases(tree: str, spec: str) -> list:
     return [(a, float(b), float(c)) for a, b, c in (line.split("\t") for line in p.stdout.splitlines())]
 
 
+def parts(tree: str, spec: str) -> tuple:
+    """Seconds of the optimum's nonlinear runs and of its QFT bounds, in one process from ``tree``."""
+    env = dict(os.environ, PYTHONPATH=tree)
+    p = subprocess.run([sys.executable, "-c", PARTS, os.path.join(tree, spec)], cwd=tree, env=env, check=True,
+                       capture_output=True, text=True)
+    a, b = p.stdout.split()
+    return float(a), float(b)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--baseline", metavar="REV", help="a git revision to time beside the working tree")
     ap.add_argument("--phases", action="store_true", help="also time the stages, once per tree")
+    ap.add_argument("--parts", action="store_true", help="also time the nonlinear runs and the bounds alone")
     ap.add_argument("--spec", default="specs/paper.yaml")
     args = ap.parse_args(argv)
     trees = {"working tree": os.path.abspath(ROOT)}
@@ -111,6 +143,20 @@ def main(argv=None) -> int:
         if args.baseline:
             (w0, c0), (w1, c1) = med["working tree"], med[f"baseline {args.baseline}"]
             print(f"\nratio working tree / baseline: wall {w0 / w1:.2f}, CPU {c0 / c1:.2f}")
+        if args.parts:
+            got: dict = {k: [] for k in trees}
+            for _ in range(args.runs):
+                for name, tree in trees.items():
+                    got[name].append(parts(tree, args.spec))
+            print(f"\n| tree | 17 nonlinear runs, median (s) | QFT bounds, median (s) | runs |\n|---|---|---|---|")
+            for k, v in got.items():
+                print(f"| {k} | {statistics.median(a for a, _ in v):.2f} | {statistics.median(b for _, b in v):.2f} "
+                      f"| {len(v)} |")
+            if args.baseline:
+                new, old = got["working tree"], got[f"baseline {args.baseline}"]
+                print(f"\nratio working tree / baseline: nonlinear runs "
+                      f"{statistics.median(a for a, _ in new) / statistics.median(a for a, _ in old):.2f}, bounds "
+                      f"{statistics.median(b for _, b in new) / statistics.median(b for _, b in old):.2f}")
         if args.phases:
             for name, tree in trees.items():
                 print(f"\n{name}, stages:\n| stage | wall (s) | CPU (s) |\n|---|---|---|")

@@ -483,21 +483,6 @@ def mass_flows(x, params: PneumaticParams):
     return m1, m2
 
 
-def spool_command(u: float, params: PneumaticParams) -> float:
-    """Saturated spool set-point ``clip(kv clip(u, +-u_max), +-xv_max)`` [m]."""
-    us = min(max(u, -params.u_max), params.u_max)
-    return min(max(params.kv * us, -params.xv_max), params.xv_max)
-
-
-def stop_force(x_p: float, v_p: float, params: PneumaticParams) -> float:
-    """End-stop force on the piston [N] (one-sided spring-damper, pushes only)."""
-    if x_p > params.x_max:
-        return min(0.0, -params.k_stop * (x_p - params.x_max) - params.c_stop * v_p)
-    if x_p < params.x_min:
-        return max(0.0, params.k_stop * (params.x_min - x_p) - params.c_stop * v_p)
-    return 0.0
-
-
 def derivatives(t: float, x, u: float, Fd: float, params: PneumaticParams) -> np.ndarray:
     """Right-hand side of eq. (1).
 
@@ -527,9 +512,9 @@ def derivatives(t: float, x, u: float, Fd: float, params: PneumaticParams) -> np
 def plant_rhs(params: PneumaticParams) -> Callable[..., tuple]:
     """Eq. (1) as a function of plain floats, ``f(x_p, v_p, P1, P2, x_v, u, Fd) -> (dx_p, dv_p,
     dP1, dP2, dx_v)``, with the parameters' derived constants (flow coefficient, ``f(r_lin)``,
-    ``gamma R T``) computed once; :func:`derivatives` and :func:`simulate` evaluate it. The
-    arithmetic is that of :func:`_mass_flows_scalar`, :func:`stop_force` and
-    :func:`spool_command`, in the same order."""
+    ``gamma R T``) computed once; :func:`derivatives` and :func:`simulate` evaluate it. Inside:
+    the orifice law (2) per metering edge (:func:`_edge`), the one-sided spring-damper end stops
+    (pushing only), and the spool set-point ``clip(kv clip(u, +-u_max), +-xv_max)``."""
     p = params
     c = p.flow_coefficient
     Pcr, rl = p.Pcr, p.r_lin

@@ -305,7 +305,7 @@ def _spread_edges(tpl: Template, k: int, j: int, phase: np.ndarray, mag_range: t
     padded with nan."""
     grid = np.arange(mag_range[0], mag_range[1] + 0.5, 0.5)
     e = np.exp(1j * np.radians(phase))[:, None]
-    m = _by_rows(lambda loop: margins(tpl, k, j, loop), 10 ** (grid[None, :] / 20) * e, tpl.coeffs[k][0].shape[0])
+    m = _by_rows(lambda loop: margins(tpl, k, j, loop), 10 ** (grid[None, :] / 20) * e, len(tpl.family))
     sign = m >= 0
     pi, gi = np.where(sign[:, 1:] != sign[:, :-1])
     lo, hi = grid[gi], grid[gi + 1]
@@ -405,7 +405,7 @@ def compute_bounds(spec: Spec, design: dict, settings: ViewSettings | None = Non
             def fn(loop, k=k):
                 return margins(tpl, k, j, loop)
 
-            iv = _segments(fn, phase, edges, tpl.coeffs[k][0].shape[0])
+            iv = _segments(fn, phase, edges, len(tpl.family))
             per_spec[item.name].append(Bound(item.name, float(w), phase, iv))
             combined = [_intersect(x, y) for x, y in zip(combined, iv)]
         inter.append(Bound("intersection", float(w), phase, combined))

@@ -34,7 +34,7 @@ from qftopt.views.settings import ViewSettings, nichols_phase, nominal_loop, res
 plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "figure.dpi": 100,
                      "axes.titley": 1.0, "svg.hashsalt": "qftopt"})
 
-_METADATA = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
+_METADATA = {"svg": {"Date": None}}
 """Per format, metadata left out so that the same figure gives the same bytes (no time stamp)."""
 
 

@@ -23,12 +23,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FOLDER = os.path.join(ROOT, "specs", "literature")
 
 
-def one(path: str, mode: str) -> dict:
+def one(path: str, mode: str, reference_starts: bool = True) -> dict:
     """Solve one spec in one mode; the fields of a table row."""
     import qftopt
 
     spec = qftopt.load_spec(path)
-    r = qftopt.solve(spec, mode=mode)
+    r = qftopt.solve(spec, mode=mode, reference_starts=reference_starts)
     refs = {name: {"objective": obj, "verified": rep.verified, "stable": rep.stable,
                    "design_frequency_verdict": rep.design_frequency_verdict,
                    "design_frequency_margin_db": rep.design_frequency_margin_db,
@@ -68,10 +68,11 @@ def structure_text(spec) -> str:
     return f"`{text}`" if text else "–"
 
 
-def run(path: str, mode: str) -> dict:
+def run(path: str, mode: str, reference_starts: bool = True) -> dict:
     """One solve in a fresh process; adds ``seconds`` (whole process)."""
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, __file__, "--one", path, mode], capture_output=True, text=True,
+    extra = [] if reference_starts else ["--no-reference-starts"]
+    out = subprocess.run([sys.executable, __file__, "--one", path, mode, *extra], capture_output=True, text=True,
                          cwd=ROOT, check=False)
     seconds = time.perf_counter() - t0
     if out.returncode != 0:
@@ -156,9 +157,11 @@ def main(argv=None) -> int:
                         help="the page whose table is replaced (between its table markers), or a new file")
     parser.add_argument("--json", help="also write the rows as JSON here")
     parser.add_argument("--from-json", help="write the table from the rows of an earlier --json run")
+    parser.add_argument("--no-reference-starts", action="store_true",
+                        help="solve as a user without reference designs (they are only judged)")
     args = parser.parse_args(argv)
     if args.one:
-        print(json.dumps(one(*args.one), default=float))
+        print(json.dumps(one(*args.one, reference_starts=not args.no_reference_starts), default=float))
         return 0
     if args.from_json:
         with open(args.from_json, encoding="utf-8") as fh:
@@ -172,7 +175,7 @@ def main(argv=None) -> int:
     bar = progress(jobs, "literature battery", unit="solve")
     for name, mode in bar:
         status(bar, f"{name} ({mode})")
-        row = run(os.path.join(FOLDER, name + ".yaml"), mode)
+        row = run(os.path.join(FOLDER, name + ".yaml"), mode, not args.no_reference_starts)
         rows.append(row)
         if not enabled():  # on a terminal the bar says it; in a log, a line per solve
             brief = row.get("error") or f"{row['status']} {row['objective']:.6g}"

@@ -75,7 +75,7 @@ def _cmd_solve(args) -> int:
     _check_output_paths(args, spec)
     progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
     result = solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds, progress=progress,
-                   mode=args.mode)
+                   mode=args.mode, reference_starts=False if args.no_reference_starts else None)
     print(format_solve(spec, result))
     data = result.to_dict()
     if spec.notes:
@@ -155,6 +155,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--mode", choices=("dense", "design"), default=None,
                    help="dense (default): verified on the dense range; design: each spec at its design frequencies")
+    p.add_argument("--no-reference-starts", action="store_true",
+                   help="judge the spec's reference designs only; never start from them or return one")
     p.add_argument("--plots", metavar="DIR", help="write Nichols charts, closed-loop families and steps here")
     p.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
     p.set_defaults(func=_cmd_solve)

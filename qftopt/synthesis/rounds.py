@@ -114,6 +114,10 @@ class SolveOptions:
         Every closed-loop pole of every sampled member left of ``−stability_degree`` (1/s),
         where the family allows it. Default: :data:`DEFAULT_DEGREE_FRACTION` times the lowest
         frequency of any spec range.
+    reference_starts : bool
+        Use the spec's reference designs as starts, for the objective's scale and as the
+        answer when one the checker accepts is cheaper than the optimum (default). ``False``:
+        the references are only judged and compared, as for a user who has none.
     """
 
     starts: int = 4
@@ -128,6 +132,7 @@ class SolveOptions:
     parallel: bool = True
     mode: str = "dense"
     stability_degree: float | None = None
+    reference_starts: bool = True
 
 
 @dataclass
@@ -344,6 +349,7 @@ class _Solver:
     def __init__(self, spec: Spec, options: SolveOptions):
         self.spec = spec
         self.options = options
+        self.reference_designs = spec.reference_designs if options.reference_starts else {}
         self.scaling = Scaling(spec)
         if not self.scaling.names:
             raise SpecError("every tunable is fixed: nothing to optimize", "tunables", file=spec.file)
@@ -351,7 +357,7 @@ class _Solver:
         self.t0 = time.perf_counter()
         # Objective scale: its largest magnitude over the starts that do not depend on ordering
         # (initial design and reference designs), so Ipopt sees O(1) objective values.
-        bases = [self._initial_design(), *spec.reference_designs.values()]
+        bases = [self._initial_design(), *self.reference_designs.values()]
         values = [abs(float(self.objective(self.scaling.to_x(d)))) for d in bases]
         values = [v for v in values if np.isfinite(v)]
         self.obj_scale = max(values + [1e-12]) if values else 1.0
@@ -473,7 +479,7 @@ class _Solver:
         Returned in a canonical order (sorted by their scaled coordinates), so that the result
         cannot depend on the order in which starts were listed.
         """
-        xs = [self.scaling.to_x(d) for d in self.spec.reference_designs.values()]
+        xs = [self.scaling.to_x(d) for d in self.reference_designs.values()]
         xs.append(self.scaling.to_x(self._initial_design()))
         lo, hi = self.scaling.bounds()
         n = self.options.starts
@@ -730,7 +736,8 @@ class _Run:
                     status = "infeasible"
                     if x is not None and self.report is not None and _goal_met(self.report, self.opts.mode):
                         # the least-violation design meets every spec: the problem is feasible
-                        x, status, least = self._minimize(x) or x, "not_verified", None
+                        x_min = self._minimize(x)
+                        x, status, least = (x if x_min is None else x_min), "not_verified", None
         except NoStabilizer as err:
             self.no_stabilizer = err
             x, status = err.x, "infeasible"
@@ -752,7 +759,7 @@ class _Run:
         on from the best such reference, and if it finds nothing better, that design is the
         answer (the checker's verdict on it is what the result reports).
         """
-        if not self.spec.reference_designs or not _goal_met(self.report, self.opts.mode):
+        if not self.solver.reference_designs or not _goal_met(self.report, self.opts.mode):
             return x
         scaling, objective = self.solver.scaling, self.solver.objective
         reports = self._references.result()
@@ -857,7 +864,7 @@ class _Run:
     def _result(self, x, status, message, least) -> Result:
         spec, solver = self.spec, self.solver
         if x is None:
-            base = next(iter(spec.reference_designs.values()), None) or solver._initial_design()
+            base = next(iter(solver.reference_designs.values()), None) or solver._initial_design()
             x = solver.scaling.to_x(base)
         design = solver.scaling.to_design(x)
         report = self.report

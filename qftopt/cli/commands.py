@@ -1,6 +1,7 @@
 """Command-line interface: a thin layer over the public API.
 
-Exit codes: 0 verified, 1 not verified (or infeasible), 2 bad input or unwritable output.
+Exit codes: 0 verified (or met at the design frequencies, design mode), 1 not verified, no design
+found or infeasible, 2 bad input or unwritable output.
 """
 
 from __future__ import annotations
@@ -83,7 +84,7 @@ def _cmd_solve(args) -> int:
     if args.plots or args.report or args.json:
         from qftopt.report import analyze_all, make_plots, write_report
 
-        name = "least_violation" if result.status == "infeasible" else "optimum"
+        name = "least_violation" if result.status in ("infeasible", "not_found") else "optimum"
         designs = {name: result.design, **spec.reference_designs}
         reports = {name: result.report, **{n: r for n, (r, _) in result.references.items()}}
         wanted = designs if (args.plots or args.report) else {name: result.design}

@@ -630,7 +630,7 @@ def _build(data: Mapping, file: str) -> Spec:
     return spec
 
 
-SOLVE_KEYS = ("starts", "seed", "max_rounds", "coarse_points_per_decade", "max_seconds", "ipopt", "mode",
+SOLVE_KEYS = ("starts", "screen_points", "seed", "max_rounds", "coarse_points_per_decade", "max_seconds", "ipopt", "mode",
               "stability_degree")
 SOLVE_MODES = ("dense", "design")
 

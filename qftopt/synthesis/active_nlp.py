@@ -230,13 +230,16 @@ class ActiveNLP:
         self.size = {"variables": int(n_z), "constraints": int(rows.n_rows + n_stab),
                      "stability_constraints": int(n_stab)}
 
-    def solve(self, x0: np.ndarray, warm: dict | None = None, local: bool = False) -> tuple[np.ndarray, dict]:
+    def solve(self, x0: np.ndarray, warm: dict | None = None, local: bool = False,
+              t_floor: float = -np.inf) -> tuple[np.ndarray, dict]:
         """Solve from ``x0``; ``warm`` (from a previous solve's ``info["warm"]``) supplies multipliers.
 
         ``local`` (least violation, cold): start ``t`` at ``x0``'s own largest row violation
         instead of 10 dB, so that Ipopt improves on ``x0`` from there; for refining a design
         (an exchange round's re-solve). From a spread of starts, the high start explores better
         (the small servo of ``tests/test_solve.py`` finds a feasible design only that way).
+        ``t_floor`` (least violation): ``t`` is not pushed below it, so the solve stops at a
+        design that meets every row by ``−t_floor`` dB near ``x0`` instead of the most central one.
 
         Returns
         -------
@@ -255,13 +258,13 @@ class ActiveNLP:
             ubz += [np.full(len(freqs), np.inf)] * 2
         cold = not (warm and warm.get("t") is not None)
         if self.least_violation:
-            z0.append([10.0 if cold else warm["t"]])
-            lbz.append([-np.inf])
+            z0.append([max(10.0 if cold else warm["t"], t_floor)])
+            lbz.append([t_floor])
             ubz.append([np.inf])
         z0 = np.concatenate(z0)
         if self.least_violation and cold and local:
             z0[-1] = 0.0
-            z0[-1] = float(np.max(np.asarray(self.g_at(z0, [])).ravel(), initial=0.0))
+            z0[-1] = max(float(np.max(np.asarray(self.g_at(z0, [])).ravel(), initial=0.0)), t_floor)
         args = {}
         if warm is not None:
             lam = warm["lam_g"]

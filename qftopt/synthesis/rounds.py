@@ -26,12 +26,13 @@ import numpy as np
 
 from qftopt.expressions import expr as ex
 from qftopt.spec import members as mem
+from qftopt.synthesis import global_search as gs
 from qftopt.synthesis.active_nlp import ActiveNLP
 from qftopt.verify.check import CheckReport, check, check_many
 from qftopt.errors import SpecError
 from qftopt.synthesis.nlp import SampleSet, Scaling, SpecModel
 from qftopt.synthesis.nlp_stability import ROW_FLOOR, StabilityModel, StabilitySet, maximize_degree
-from qftopt.spec.format import CheckSettings, Spec, load_spec
+from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, load_spec
 from qftopt.common.threads import single_blas_thread
 
 WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-8,
@@ -74,6 +75,16 @@ STABILIZE_ITERATIONS = 30
 STABILIZE_MEMBERS = 16
 """Members per characteristic factor in a pass of :meth:`_Solver.stabilize`: the least stable."""
 
+POLISH_RTOL = 1e-6
+"""A re-solve of an accepted design that lowers the objective by more than this (relative)
+goes on with the rounds."""
+
+PHASE1_DB = 0.1
+"""Margin (dB) by which a start's feasibility solve meets every sample before minimizing."""
+
+GLOBAL_KEEP = 3
+"""Local optima of the global phase's reduced problem that start the full problem."""
+
 DEFAULT_DEGREE_FRACTION = 1e-3
 """Default stability degree: this fraction of the lowest frequency any spec constrains."""
 
@@ -85,7 +96,9 @@ class SolveOptions:
     Attributes
     ----------
     starts : int
-        Seeded random starts inside the bounds, besides the reference designs and initial values.
+        Starts chosen by the global phase, besides the reference designs and initial values.
+    screen_points : int
+        Points of the box the global phase scores (a scrambled Sobol' sequence).
     seed : int
     max_rounds : int
         Exchange rounds.
@@ -120,7 +133,8 @@ class SolveOptions:
         the references are only judged and compared, as for a user who has none.
     """
 
-    starts: int = 4
+    starts: int = 6
+    screen_points: int = gs.SCREEN_POINTS
     seed: int = 0
     max_rounds: int = 12
     coarse_points_per_decade: int | None = None
@@ -142,13 +156,16 @@ class Result:
     Attributes
     ----------
     design : dict
-        Tunable → value (SI): the optimum, or the least-violation design if infeasible.
+        Tunable → value (SI): the optimum, or the least-violation design (``not_found``, ``infeasible``).
     objective : float
     verified : bool
         The full checker's verdict on ``design``.
     stable : bool
     status : str
-        ``"verified"``, ``"not_verified"``, ``"infeasible"``, ``"time_limit"``, ``"interrupted"``.
+        ``"verified"``, ``"met_at_design_frequencies"`` (design mode), ``"not_verified"``,
+        ``"not_found"`` (no design that meets the specs was found; the least-violation design is
+        returned), ``"infeasible"`` (proven: no design of the structure in the box meets them),
+        ``"time_limit"``, ``"interrupted"``.
     message : str
         What happened and what the user can change.
     report : CheckReport
@@ -158,10 +175,10 @@ class Result:
     rounds : list of dict
         One entry per exchange round.
     least_violation_db : float or None
-        For an infeasible problem: the smallest achievable largest violation (dB, positive),
+        For ``not_found`` / ``infeasible``: the smallest largest violation found (dB, positive),
         as the checker measures it on the least-violation design.
     binding : list of dict
-        For an infeasible problem: the specs, frequencies and members that bind.
+        For ``not_found`` / ``infeasible``: the specs, frequencies and members that bind.
     solve_seconds : float
     nlp : dict
         Size of the last NLP: ``variables``, ``constraints``, ``candidates``, ``ipopt_iterations``.
@@ -346,7 +363,7 @@ def _worst_violation(samples: _Samples, x: np.ndarray) -> float:
 
 
 class _Solver:
-    def __init__(self, spec: Spec, options: SolveOptions):
+    def __init__(self, spec: Spec, options: SolveOptions, family: mem.Family | None = None):
         self.spec = spec
         self.options = options
         self.reference_designs = spec.reference_designs if options.reference_starts else {}
@@ -371,7 +388,8 @@ class _Solver:
             else:
                 omegas.append(item.omega.grid(options.coarse_points_per_decade))
             frozen.append(listed and options.mode == "design")
-        self.samples = _Samples(spec, self.scaling, mem.design_members(spec), omegas, frozen)
+        self.samples = _Samples(spec, self.scaling, family if family is not None else mem.design_members(spec),
+                                omegas, frozen)
         self.iterations = 0
         self.last_size: dict = {}
         self.last_status = ""
@@ -474,25 +492,67 @@ class _Solver:
         return out
 
     def starts(self) -> list[np.ndarray]:
-        """Reference designs, the initial values and a seeded Latin-hypercube spread.
+        """Reference designs (with ``reference_starts``), the initial values and the screened
+        points of the global phase (:mod:`qftopt.synthesis.global_search`).
 
         Returned in a canonical order (sorted by their scaled coordinates), so that the result
         cannot depend on the order in which starts were listed.
         """
         xs = [self.scaling.to_x(d) for d in self.reference_designs.values()]
         xs.append(self.scaling.to_x(self._initial_design()))
-        lo, hi = self.scaling.bounds()
-        n = self.options.starts
-        if n > 0:
-            rng = np.random.default_rng(self.options.seed)
-            strata = np.stack([rng.permutation(n) for _ in lo], axis=1)
-            u = (strata + rng.uniform(size=strata.shape)) / n
-            xs += list(lo + u * (hi - lo))
+        if self.options.starts > 0:
+            found = self.global_starts()
+            if found is None:
+                stable, unstable = self.screened()
+                found = stable + unstable
+            xs += found
         unique = []
         for x in xs:
             if not any(np.allclose(x, y, rtol=1e-12, atol=1e-12) for y in unique):
                 unique.append(np.asarray(x, dtype=float))
         return canonical_order(unique)
+
+    def global_starts(self) -> list | None:
+        """The global phase on a reduced family, for a family larger than
+        :data:`~qftopt.synthesis.global_search.GLOBAL_MEMBERS`: the local optima of the problem
+        on a spread of the design members, from the screened starts; the best
+        :data:`GLOBAL_KEEP` distinct feasible ones (else the least violating) start the full
+        problem. ``None`` when the family is small enough to screen directly."""
+        fam = self.samples.family
+        groups = fam.scenario.astype(str)
+        if MEASURED_KEY in fam.values:
+            groups = np.char.add(groups, fam.values[MEASURED_KEY].astype(int).astype(str))
+        idx = gs.spread_members(mem.unit_coordinates(self.spec, fam), groups, gs.GLOBAL_MEMBERS)
+        if len(idx) == len(fam):
+            return None
+        small = _Solver(self.spec, dataclasses.replace(self.options, reference_starts=False, progress=None),
+                        family=fam.take(idx))
+        small.t0, small.obj_scale = self.t0, self.obj_scale
+        try:
+            sols = small.multistart(small.stable_starts())
+        except NoStabilizer:
+            return None
+        self.iterations += small.iterations
+        kept = []
+        for x, info in sols:  # feasible first, by objective; then by violation
+            if len(kept) >= GLOBAL_KEEP or (kept and not info["feasible"]):
+                break
+            if not any(np.allclose(x, y, rtol=1e-6, atol=1e-6) for y in kept):
+                kept.append(x)
+        return kept
+
+    def screened(self) -> tuple[list, list]:
+        """The global phase: Sobol' points of the box scored on the sampled problem, and the
+        ``starts`` selected from them (stable ones, and unstable ones to stabilize)."""
+        lo, hi = self.scaling.bounds()
+        xs = gs.sobol_points(lo, hi, self.options.screen_points, self.options.seed)
+        sset = self.stability_set(self.scaling.to_x(self._initial_design()))
+        if sset.fixed_unstable:
+            return [], []
+        sc = gs.screen(xs, sset.degree, lambda x: -_worst_violation(self.samples, x),
+                       lambda x: float(self.objective(x)))
+        self.screen = sc
+        return gs.select(sc, lo, hi, self.options.starts, max(self.sigma, self.degree_floor))
 
     def time_left(self) -> float:
         if self.options.max_seconds is None:
@@ -500,23 +560,38 @@ class _Solver:
         return self.options.max_seconds - (time.perf_counter() - self.t0)
 
     def local_solve(self, x0: np.ndarray, least_violation: bool = False,
-                    shared: list | None = None, refine: bool = False) -> tuple[np.ndarray, dict]:
+                    shared: list | None = None, refine: bool = False,
+                    t_floor: float = -np.inf) -> tuple[np.ndarray, dict]:
         """Constraint generation from one start: solve, add violated candidates, re-solve.
+
+        Minimizing from a start that violates the samples, a first solve reduces the largest
+        violation until every sample is met by :data:`PHASE1_DB` (a design near the start that
+        meets them), and the minimization starts there: Ipopt, minimizing from far outside
+        the feasible set, drives the objective to its bound and ends infeasible (measured on
+        acc90-toolbox without reference designs: 12 of 17 screened starts).
 
         ``shared`` (per-spec row sets) is merged into the first NLP and updated with the final
         active rows, so that later starts of a multi-start begin with the rows that bound
         earlier ones. ``refine``: ``x0`` is a design to improve (an exchange round's re-solve),
         so cold least-violation solves start at its own violation (:meth:`ActiveNLP.solve`).
         """
+        if not least_violation and _worst_violation(self.samples, x0) < -VIOLATION_DB:
+            x1, info1 = self.local_solve(x0, True, refine=True, t_floor=-PHASE1_DB)
+            if not (info1["t"] <= 0 and info1["stability_row"] > 0):
+                info1["feasible"] = False  # no design that meets the samples near this start
+                return x1, info1
+            x0 = x1
         active = _select(self.samples, x0, self.options.near_db, 0.0)
         if shared is not None:
             active = [np.union1d(a, s) for a, s in zip(active, shared)]
         sset = self.stability_set(x0)
         stab_active = [_least_stable(v) for v in sset.physical(x0)]
-        renormalized = 0
+        renormalized, quasi_newton = 0, False
         x, info = x0, {}
         for _ in range(10):
             ipopt = dict(self.options.ipopt)
+            if quasi_newton:
+                ipopt["hessian_approximation"] = "limited-memory"
             if np.isfinite(self.time_left()):
                 ipopt.setdefault("max_wall_time", max(self.time_left(), 0.05))
             # Warm from the last solution only when it is nearly feasible: an iterate of a relaxed
@@ -530,7 +605,8 @@ class _Solver:
                 ipopt.update(WARM_IPOPT)
             nlp = ActiveNLP(self.samples.sets, active, self.scaling.bounds(), self.objective, self.obj_scale,
                             least_violation, ipopt, list(zip(sset.patterns, stab_active)))
-            x, info = nlp.solve(x, info["warm"]) if warm else nlp.solve(x0, local=refine)
+            x, info = (nlp.solve(x, info["warm"], t_floor=t_floor) if warm
+                       else nlp.solve(x0, local=refine, t_floor=t_floor))
             if not np.all(np.isfinite(x)):  # Ipopt gave up on an invalid number: keep the start
                 x, info["status"] = np.asarray(x0, dtype=float), info["status"] + " (non-finite iterate)"
             self.last_status = info["status"]
@@ -540,8 +616,15 @@ class _Solver:
             if info["status"] == "Infeasible_Problem_Detected" and not least_violation:
                 # Ipopt found no feasible point of these rows from this start; more rows only
                 # constrain it further (measured: 10 re-solves, 3.4 s, from one start of the
-                # paper's multi-start on its final samples). The start has failed.
-                break
+                # paper's multi-start on its final samples). From a start that meets the rows,
+                # that is Ipopt's failure on the exact (indefinite) Hessian: solve once more with
+                # a quasi-Newton one (measured on acc90-toolbox-ex5 without reference designs:
+                # the exact Hessian ends an exchange round at 1.878e-4, the quasi-Newton re-solve
+                # keeps the 1.597e-4 basin). Otherwise the start has failed.
+                if quasi_newton or _worst_violation(self.samples, x0) < -VIOLATION_DB:
+                    break
+                quasi_newton, x, info = True, x0, {}
+                continue
             # The rows were normalized at the start; at a point far from it they can sit at the
             # floor only because the scale is stale. Normalize again here; if the floor was
             # binding and no longer is, solve again with the fresh scales.
@@ -733,14 +816,15 @@ class _Run:
                 x = self._minimize(start[0]) if start is not None and start[1]["t"] <= 0 else None
                 if x is None:
                     x, least = self._least_violation(start if start is not None and start[1]["t"] > 0 else None)
-                    status = "infeasible"
+                    status = "not_found"
                     if x is not None and self.report is not None and _goal_met(self.report, self.opts.mode):
                         # the least-violation design meets every spec: the problem is feasible
                         x_min = self._minimize(x)
                         x, status, least = (x if x_min is None else x_min), "not_verified", None
         except NoStabilizer as err:
             self.no_stabilizer = err
-            x, status = err.x, "infeasible"
+            # a pole no tunable moves is a proof (on that sampled member); a degree never reached is not
+            x, status = err.x, ("infeasible" if err.stability is not None else "not_found")
         except KeyboardInterrupt:
             status = "interrupted"
             if self.best_verified is not None:
@@ -806,11 +890,16 @@ class _Run:
     def _minimize(self, x_warm=None):
         """Multi-start, then exchange rounds; ``None`` when the samples admit no feasible design.
 
-        ``x_warm``: a design that meets the samples, tried before the starts.
+        ``x_warm``: a design that meets the samples, tried before the starts. A design the
+        mode's verdict accepts is re-solved once more on the samples so far: when that lowers
+        the objective (a verified design can keep slack, e.g. after a re-solve fell back to
+        another start), the rounds go on from there. The best accepted design is the answer.
         """
         x, info = self._best(False, x_warm)
         if x is None:
             return None
+        objective = self.solver.objective
+        best = None  # (objective, x, report) of the best design the verdict accepted
         settings, final = self.quick, False
         for _ in range(self.opts.max_rounds):
             t_start = time.perf_counter()
@@ -818,22 +907,34 @@ class _Run:
             self._progress(x, report, "minimize", t_start)
             self.report = report
             if _goal_met(report, self.opts.mode):
-                if final:
-                    return x
-                settings, final = self.spec.check, True  # the verdict: the spec's own checker settings
+                if not final:
+                    settings, final = self.spec.check, True  # the verdict: the spec's own checker settings
+                    continue
+                value = float(objective(x))
+                if best is None or value < best[0]:
+                    best = (value, x, report)
+                x_new, info = self.solver.local_solve(x, False)
+                if not info["feasible"] or info["objective"] >= value - POLISH_RTOL * abs(value):
+                    break
+                x, settings, final = x_new, self.quick, False
                 continue
             if self.solver.add_critical(report, 0.02, self.opts.mode) == 0 or self.solver.time_left() <= 0:
-                self.stalled = True
-                return x
+                self.stalled = best is None
+                break
             if _goal_margin(report, self.opts.mode) >= -NEAR_MISS_TOLERANCES * report.tolerance_db:
                 settings, final = self.spec.check, True  # a near miss: the re-solve is judged by the verdict
             x_new, info = self.solver.local_solve(x, False)
             if not info["feasible"]:
                 x_new, info = self._best(False, x)
                 if x_new is None:
-                    return None
+                    break
             x = x_new
-        return x
+        else:
+            x_new = x
+        if best is not None:
+            self.report = best[2]
+            return best[1]
+        return x if x_new is not None else None
 
     def _least_violation(self, start=None):
         """Minimize the largest violation (dB) with exchange rounds; returns (x, sampled t)."""
@@ -877,21 +978,22 @@ class _Run:
         binding, least_db = [], None
         if self.no_stabilizer is not None:
             binding, message = self._no_stabilizer_binding(report)
-        elif status == "infeasible":
+        elif status == "not_found":
             least_db = max(0.0, -report.worst_margin_db)
             for r in sorted(report.specs, key=lambda r: r.worst_margin_db):
                 if r.worst_margin_db < -report.tolerance_db:
                     binding.append({"spec": r.name, "label": r.label, "margin_db": r.worst_margin_db,
                                     "omega": r.omega, "member": r.member, "member_low": r.member_low})
             if getattr(self, "lv_converged", True) or self.lv_sampled is None:
-                amount = (f"the least achievable largest violation is {least_db:.3f} dB (checker, on the "
+                amount = (f"the least largest violation found is {least_db:.3f} dB (checker, on the "
                           "least-violation design)")
             else:
-                amount = (f"the least achievable largest violation is between {max(self.lv_sampled, 0.0):.3f} dB "
+                amount = (f"the least largest violation found is between {max(self.lv_sampled, 0.0):.3f} dB "
                           f"(the sampled problem's) and {least_db:.3f} dB (the checker's, on the least-violation "
                           f"design; the exchange stopped after {len(self.rounds)} rounds before the two met)")
-            message = (f"no design of this structure meets every spec for every member: {amount}; relax the "
-                       "binding specs or give the controller more freedom")
+            message = (f"no design found that meets every spec for every member: {amount}; a local search, "
+                       "not a proof that none exists: relax the binding specs, give the controller more "
+                       "freedom, or add starts (solve.starts)")
         elif status != "interrupted":
             if report.verified:
                 status = "verified"
@@ -959,14 +1061,17 @@ class _Run:
             detail = (f"{len(sset.fixed_unstable)} sampled members have a closed-loop pole that no tunable moves "
                       f"at real part {sset.fixed_max_real[m]:+.4g} 1/s (a plant pole cancelled by the structure, "
                       "or a pole at the origin the specs' expressions keep)")
-        else:
-            binding = [{"spec": "stability", "label": "closed-loop stability",
-                        "condition": "no stabilizing controller in this structure", "margin_db": float("nan"),
-                        "omega": float("nan"), "member": None, "member_low": None}]
-            detail = (f"maximizing the stability degree from every start reached {err.degree:+.4g} 1/s at best "
-                      f"(some closed-loop pole at real part {-err.degree:+.4g} 1/s)")
-        return binding, ("no stabilizing controller in this structure: " + detail
-                         + "; change the controller structure or its bounds")
+            return binding, ("no stabilizing controller in this structure: " + detail
+                             + "; change the controller structure or its bounds")
+        binding = [{"spec": "stability", "label": "closed-loop stability",
+                    "condition": "no stabilizing controller found", "margin_db": float("nan"),
+                    "omega": float("nan"), "member": None, "member_low": None}]
+        screened = getattr(self.solver, "screen", None)
+        where = f"{len(screened.x)} screened points of the box and " if screened is not None else ""
+        return binding, (f"no stabilizing controller found: over {where}a stability-degree maximization from "
+                         f"every start, the best degree reached is {err.degree:+.4g} 1/s (some closed-loop pole "
+                         f"at real part {-err.degree:+.4g} 1/s); not a proof that none exists: change the "
+                         "controller structure or its bounds, or add starts (solve.starts)")
 
 
 def _where(r) -> str:

@@ -128,8 +128,8 @@ def format_solve(spec: Spec, result) -> str:
     """The optimum, the checker's table for it, and the comparison with every reference design."""
     unit = objective_unit(spec)
     lines = []
-    if result.status == "infeasible":
-        lines.append("INFEASIBLE: " + result.message)
+    if result.status in ("infeasible", "not_found"):
+        lines.append(("INFEASIBLE: " if result.status == "infeasible" else "NO DESIGN FOUND: ") + result.message)
         for b in result.binding:
             if b.get("condition"):
                 where = f", e.g. {format_member(spec, b['member'])}" if b.get("member") else ""
@@ -153,7 +153,7 @@ def format_solve(spec: Spec, result) -> str:
     lines.append(format_report(spec, result.report, "checker on this design:"))
     lines.append("comparison (checker verdict on each design):")
     lines.append(f"  {'design':<20} {'objective':>16}  {'worst margin':>13}  verdict")
-    name = "least violation" if result.status == "infeasible" else "optimum"
+    name = "least violation" if result.status in ("infeasible", "not_found") else "optimum"
     rows = [(name, result.objective, result.report)] + [
         (n, obj, rep) for n, (rep, obj) in result.references.items()]
     for n, obj, rep in rows:

@@ -82,6 +82,11 @@ goes on with the rounds."""
 PHASE1_DB = 0.1
 """Margin (dB) by which a start's feasibility solve meets every sample before minimizing."""
 
+PHASE1_PASSES, PHASE1_ITERATIONS = 4, 100
+"""Constraint-generation passes and Ipopt iterations per pass of a start's feasibility solve:
+a start that needs more is not worth the time (measured on fopdt without reference designs:
+unbounded, 6 screened starts took 11.6 s, three of them ending infeasible after 1.2–6.4 s)."""
+
 GLOBAL_KEEP = 3
 """Local optima of the global phase's reduced problem that start the full problem."""
 
@@ -561,21 +566,24 @@ class _Solver:
 
     def local_solve(self, x0: np.ndarray, least_violation: bool = False,
                     shared: list | None = None, refine: bool = False,
-                    t_floor: float = -np.inf) -> tuple[np.ndarray, dict]:
+                    t_floor: float = -np.inf, feasibility_first: bool = False) -> tuple[np.ndarray, dict]:
         """Constraint generation from one start: solve, add violated candidates, re-solve.
 
-        Minimizing from a start that violates the samples, a first solve reduces the largest
-        violation until every sample is met by :data:`PHASE1_DB` (a design near the start that
-        meets them), and the minimization starts there: Ipopt, minimizing from far outside
-        the feasible set, drives the objective to its bound and ends infeasible (measured on
-        acc90-toolbox without reference designs: 12 of 17 screened starts).
+        ``feasibility_first`` (a start of the multi-start, minimizing): from a start that
+        violates the samples, a first solve reduces the largest violation until every sample
+        is met by :data:`PHASE1_DB`, and the minimization starts there; when no such design
+        is found, the start has failed. Ipopt, minimizing from far outside the feasible set,
+        drives the objective to its bound and ends infeasible (measured on acc90-toolbox
+        without reference designs: 12 of 17 screened starts). An exchange round's re-solve
+        starts near the feasible set and minimizes at once (the feasibility solve can leave
+        the basin: toolbox-1 went from 1638 to 56 452).
 
         ``shared`` (per-spec row sets) is merged into the first NLP and updated with the final
         active rows, so that later starts of a multi-start begin with the rows that bound
         earlier ones. ``refine``: ``x0`` is a design to improve (an exchange round's re-solve),
         so cold least-violation solves start at its own violation (:meth:`ActiveNLP.solve`).
         """
-        if not least_violation and _worst_violation(self.samples, x0) < -VIOLATION_DB:
+        if feasibility_first and not least_violation and _worst_violation(self.samples, x0) < -VIOLATION_DB:
             x1, info1 = self.local_solve(x0, True, refine=True, t_floor=-PHASE1_DB)
             if not (info1["t"] <= 0 and info1["stability_row"] > 0):
                 info1["feasible"] = False  # no design that meets the samples near this start
@@ -588,8 +596,11 @@ class _Solver:
         stab_active = [_least_stable(v) for v in sset.physical(x0)]
         renormalized, quasi_newton = 0, False
         x, info = x0, {}
-        for _ in range(10):
+        feasibility = np.isfinite(t_floor)
+        for _ in range(PHASE1_PASSES if feasibility else 10):
             ipopt = dict(self.options.ipopt)
+            if feasibility:
+                ipopt.setdefault("max_iter", PHASE1_ITERATIONS)
             if quasi_newton:
                 ipopt["hessian_approximation"] = "limited-memory"
             if np.isfinite(self.time_left()):
@@ -700,7 +711,8 @@ class _Solver:
             # Sharing the rows that bound earlier starts saves re-solves when minimizing; in the
             # least-violation problem it only grows the NLP (measured on the Table I box: 18.6 s
             # with sharing, 11.7 s without, same least violation).
-            x, info = self.local_solve(x0, least_violation, None if least_violation else shared)
+            x, info = self.local_solve(x0, least_violation, None if least_violation else shared,
+                                       feasibility_first=True)
             out.append((x, info))
         key = (lambda r: r[1]["t"]) if least_violation else (
             lambda r: (not r[1]["feasible"], r[1]["objective"] if r[1]["feasible"] else -r[1]["worst_sample_margin_db"]))

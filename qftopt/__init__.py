@@ -29,11 +29,37 @@ __all__ = ["CheckReport", "QftoptError", "SolverError", "Spec", "SpecError", "ch
 __version__ = "0.1.0"
 
 
-def solve(spec, **options):
+def solve(spec, progress=None, **options):
     """Find the minimum-objective design and have the checker judge it.
 
-    See :func:`qftopt.synthesis.rounds.solve` for the options.
+    Parameters
+    ----------
+    spec : Spec or str or mapping
+    progress : None, bool or callable
+        ``None`` or ``False``: quiet; ``True``: one line per exchange round on stdout (as
+        ``qftopt solve`` prints them); a callable: called with a dict per round.
+    **options
+        See :func:`qftopt.synthesis.rounds.solve`.
+
+    Returns
+    -------
+    Result
+        With ``at_box_limits`` filled in (:func:`qftopt.spec.box.at_box_limits`).
     """
+    from qftopt.spec.box import at_box_limits
     from qftopt.synthesis.rounds import solve as _solve
 
-    return _solve(spec, **options)
+    spec = load_spec(spec)
+    if progress is True:
+        from qftopt.views.text import format_round
+
+        def progress(entry, spec=spec):
+            print(format_round(spec, entry), flush=True)
+    elif progress is False:
+        progress = None
+    elif progress is not None and not callable(progress):
+        raise SpecError(f"expected True, False, None or a function of one round's dict, got "
+                        f"{type(progress).__name__}", "solve.progress", file=spec.file)
+    result = _solve(spec, progress=progress, **options)
+    result.at_box_limits = at_box_limits(spec, result.design)
+    return result

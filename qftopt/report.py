@@ -1,7 +1,8 @@
 """One self-contained HTML page per problem: every design side by side, plots embedded.
 
 :func:`analyze` gathers, for one design, the checker's verdict, the QFT bounds, the fitted
-prefilter (verified by the checker), the paper's F held fixed, and the step-response
+prefilter (verified by the checker), a published prefilter held fixed (the spec's
+``views.reference_prefilter``), and the step-response
 figures; :func:`write_report` renders the page; :func:`make_plots` writes the figures as
 files. All numbers carry their unit.
 
@@ -28,7 +29,7 @@ from qftopt.views.bounds import compute_bounds
 from qftopt.verify.check import check
 from qftopt.common.output import check_output_path, write_text
 from qftopt.spec.format import Spec, load_spec
-from qftopt.views.text import format_design, format_member
+from qftopt.views.text import format_design, format_member, scaled_unit
 from qftopt.views.timedomain import step_figures
 from qftopt.views.settings import ViewSettings, resolve
 
@@ -38,7 +39,7 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
     """Everything the views show about one design.
 
     ``bounds=False`` leaves out the QFT bounds and the loop margins at the design frequencies
-    (the Nichols chart's data, about half the time on the paper), for the JSON of
+    (the Nichols chart's data, about half the time of the analysis), for the JSON of
     ``qftopt solve``, which carries only the prefilter and the time-domain summary.
 
     Returns
@@ -46,8 +47,8 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
     dict
         ``design``, ``check`` (CheckReport), ``bounds`` (Bounds), ``loop_margins`` (spec →
         dB per design frequency), ``prefilter`` (fitted Prefilter), ``prefilter_check``
-        (CheckReport of absolute tracking with it), ``paper_f`` (worst absolute-tracking
-        margin of the paper's F (16) on the checker's members, dB, and where),
+        (CheckReport of absolute tracking with it), ``reference_f`` (worst absolute-tracking
+        margin of ``views.reference_prefilter`` on the checker's members, dB, and where),
         ``steps`` (StepFigures) and ``time`` (their summary); with measured blocks only the
         check, the bounds and the loop margins (``steps`` and ``time`` are ``None``).
     """
@@ -72,14 +73,13 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
             f = pf.fit_prefilter(spec, design, st, data=data)
         out["prefilter"] = f
         out["prefilter_check"] = pf.verify_absolute_tracking(spec, design, f, st)
-        if st.reference_prefilter is not None:  # a published prefilter held fixed (the paper's F (16))
-            k, z, p = st.reference_prefilter
-            paper = pf.Prefilter(k, tuple(z), tuple(p))
-            m = pf.tracking_margins(paper, data)
-            out["paper_f"] = {"margin_db": float(m.min()), "omega": float(data["omega"][np.argmin(m)])}
-            mn = pf.member_margins(paper, data)[0]  # member 0 is the nominal member
-            out["paper_f"].update(nominal_margin_db=float(mn.min()),
-                                  nominal_omega=float(data["omega"][np.argmin(mn)]))
+        fixed = pf.reference_prefilter(spec, st)
+        if fixed is not None:  # a published prefilter held fixed
+            m = pf.tracking_margins(fixed, data)
+            out["reference_f"] = {"margin_db": float(m.min()), "omega": float(data["omega"][np.argmin(m)])}
+            mn = pf.member_margins(fixed, data)[0]  # member 0 is the nominal member
+            out["reference_f"].update(nominal_margin_db=float(mn.min()),
+                                      nominal_omega=float(data["omega"][np.argmin(mn)]))
         out["tracking_family"] = data["family"]
     out["steps"] = step_figures(spec, design, f, st)
     out["time"] = out["steps"].summary(spec)
@@ -131,8 +131,8 @@ def _families_figure(spec, name: str, a: dict, settings=None):
     return plot.families(spec, a["design"], fam, a.get("prefilter"), f"{name}: closed-loop families", settings)[0]
 
 
-def _steps_figure(spec, analyses: dict):
-    return plot.steps(spec, {n: a["steps"] for n, a in analyses.items()})
+def _steps_figure(spec, analyses: dict, settings=None):
+    return plot.steps(spec, {n: a["steps"] for n, a in analyses.items()}, settings=settings)
 
 
 def figure_makers(spec, analyses: dict, settings: ViewSettings | None = None) -> dict:
@@ -144,7 +144,7 @@ def figure_makers(spec, analyses: dict, settings: ViewSettings | None = None) ->
         makers[f"nichols_{_slug(name)}"] = partial(_nichols_figure, spec, name, a, settings)
         makers[f"families_{_slug(name)}"] = partial(_families_figure, spec, name, a, settings)
     if all(a.get("steps") is not None for a in analyses.values()):
-        makers["steps"] = partial(_steps_figure, spec, analyses)  # none for measured blocks
+        makers["steps"] = partial(_steps_figure, spec, analyses, settings)  # none for measured blocks
     return makers
 
 
@@ -333,8 +333,9 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
     h.append("<tr><th>checker verdict</th>" + "".join(
         f"<td class='{'ok' if a['check'].verified else 'bad'}'>{'VERIFIED' if a['check'].verified else 'NOT VERIFIED'}"
         f" ({a['check'].members_checked} members)</td>" for a in analyses.values()) + "</tr>")
-    h.append(_prefilter_rows(analyses, tol))
-    h.append(_time_rows(analyses))
+    st = resolve(spec, settings)
+    h.append(_prefilter_rows(analyses, tol, st.reference_prefilter_label))
+    h.append(_time_rows(analyses, st.settling_time))
     h.append("</table>")
     h.append(_bounds_table(spec, analyses))
     for name, a in analyses.items():
@@ -358,7 +359,7 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
     return "\n".join(h)
 
 
-def _prefilter_rows(analyses: dict, tol: float) -> str:
+def _prefilter_rows(analyses: dict, tol: float, label: str) -> str:
     if not any("prefilter" in a for a in analyses.values()):
         return ""
     row = ["<tr><th>fitted prefilter F(s)</th>"]
@@ -374,34 +375,41 @@ def _prefilter_rows(analyses: dict, tol: float) -> str:
             continue
         w = min(c.specs, key=lambda r: r.worst_margin_db)
         row.append(_margin_cell(w.worst_margin_db, tol)[:-5] + f" at {w.omega:.4g} rad/s</td>")
-    row.append("</tr><tr><th>absolute tracking with the paper's F (16) held fixed</th>")
-    for a in analyses.values():
-        p = a.get("paper_f")
-        row.append(_margin_cell(p["margin_db"], tol)[:-5] + f" at {p['omega']:.3g} rad/s (nominal member "
-                   f"{p['nominal_margin_db']:+.3f} dB at {p['nominal_omega']:.3g} rad/s)</td>" if p else "<td>–</td>")
+    if any("reference_f" in a for a in analyses.values()):
+        row.append(f"</tr><tr><th>absolute tracking with {_e(label)} held fixed</th>")
+        for a in analyses.values():
+            p = a.get("reference_f")
+            row.append(_margin_cell(p["margin_db"], tol)[:-5] + f" at {p['omega']:.3g} rad/s (nominal member "
+                       f"{p['nominal_margin_db']:+.3f} dB at {p['nominal_omega']:.3g} rad/s)</td>" if p else
+                       "<td>–</td>")
     row.append("</tr>")
     return "".join(row)
 
 
-def _time_rows(analyses: dict) -> str:
+def _time_rows(analyses: dict, settling_time: float | None = None) -> str:
     rows = []
     first = next(iter(analyses.values()))["time"]
     if first is None:
         return ""  # measured blocks: no time domain
     b = first.get("bounds", {})
-    labels = [("rise_time_90", "reference step: 90 % rise time, worst (range)",
-               f" (T_U {b.get('rise_time_upper', float('nan')):.3g} s … T_L {b.get('rise_time_lower', float('nan')):.3g} s)"),
-              ("overshoot", "reference step: overshoot, worst", f" (T_U {b.get('overshoot_upper', float('nan')):.3g} %)"),
-              ("disturbance_settling_2pct", "disturbance step: |x| < 2 % of peak after, worst", " (paper: 0.8 s)"),
+    rise_note = (f" (T_U {b['rise_time_upper']:.3g} s … T_L {b['rise_time_lower']:.3g} s)"
+                 if "rise_time_upper" in b else "")
+    over_note = f" (T_U {b['overshoot_upper']:.3g} %)" if "overshoot_upper" in b else ""
+    settle_note = f" (required: {settling_time:g} s)" if settling_time is not None else ""
+    labels = [("rise_time_90", "reference step: 90 % rise time, worst (range)", rise_note),
+              ("overshoot", "reference step: overshoot, worst", over_note),
+              ("disturbance_settling_2pct", "disturbance step: |y| < 2 % of peak after, worst", settle_note),
               ("disturbance_peak", "disturbance step: peak, worst", "")]
+    peaks = [a["time"]["disturbance_peak"]["value"] for a in analyses.values() if "disturbance_peak" in a["time"]]
     for key, label, note in labels:
         rows.append(f"<tr><th>{_e(label)}{_e(note)}</th>")
         for a in analyses.values():
             v = a["time"].get(key)
             if v is None:
                 rows.append("<td>–</td>")
-            elif v["unit"] == "m/N":
-                rows.append(f"<td>{v['value'] * 1e3:.4g} mm/N</td>")
+            elif key == "disturbance_peak":
+                factor, unit = scaled_unit(max(peaks), v["unit"])
+                rows.append(f"<td>{v['value'] * factor:.4g} {_e(unit)}</td>")
             else:
                 rows.append(f"<td>{v['value']:.4g} {v['unit']} ({v['min']:.4g}…{v['max']:.4g} {v['unit']})</td>")
         rows.append("</tr>")
@@ -478,7 +486,7 @@ def write_report(spec, designs: dict, path: str, optimum_name: str | None = None
     elif simulation is False:
         simulation = None
     if figures is None:  # drawn by render
-        page = render(spec, analyses, optimum_name, extra, simulation)
+        page = render(spec, analyses, optimum_name, extra, simulation, settings=settings)
     else:
         page = render(spec, analyses, optimum_name, extra, simulation, figures=figures,
                       simulation_images=simulation_images, settings=settings)

@@ -79,8 +79,14 @@ views:
   plant: G1*G2
   inner_loop: LI
   disturbance: TD
-  design_frequencies: [0.5, 1, 2, 5, 10, 20, 35, 45, 100]
-  reference_prefilter: {k: 8.6, zeros: [5.8], poles: [2.5, 20]}   # F(s) = 8.6(s+5.8)/((s+2.5)(s+20)), eq. (16)
+  design_frequencies: [0.5, 1, 2, 5, 10, 20, 35, 45, 100]   # Figs. 3, 5, 6 name B(35) and B(45)
+  reference_prefilter:                  # F(s) = 8.6(s+5.8)/((s+2.5)(s+20)), eq. (16); F(0) = 0.9976
+    {k: 8.6, zeros: [5.8], poles: [2.5, 20], label: "the paper's F (16)"}
+  output_name: position x_p
+  output_unit: m
+  disturbance_unit: N                   # TD: piston position per load force
+  settling_time: 0.8                    # (14) read as |x| < 2 % of its peak for t > 0.8 s
+  step_plot_duration: 3                 # s, the time axis of the step figures
 
 specs:
   - name: robust_stability

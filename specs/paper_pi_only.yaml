@@ -68,6 +68,21 @@ blocks:
   TU: 11.8*(s + 2)*(s + 20)/((s + 2.1)*(s + 15)**2)                             # (13)
   MD: 0.91*s/((s + 5)*(s**2 + 31.5*s + 2025))                                   # (14)
 
+# QFT views (Nichols bounds, prefilter, steps): the outer loop Gc drives G1*G2 with the pressure
+# loop LI closed first (the paper's Sec. III-B); the paper's prefilter (16) is compared, held fixed.
+views:
+  controller: Gc
+  plant: G1*G2
+  inner_loop: LI
+  disturbance: TD
+  design_frequencies: [0.5, 1, 2, 5, 10, 20, 35, 45, 100]   # Figs. 3, 5, 6 name B(35) and B(45)
+  reference_prefilter:                  # F(s) = 8.6(s+5.8)/((s+2.5)(s+20)), eq. (16); F(0) = 0.9976
+    {k: 8.6, zeros: [5.8], poles: [2.5, 20], label: "the paper's F (16)"}
+  output_name: position x_p
+  output_unit: m
+  disturbance_unit: N                   # TD: piston position per load force
+  settling_time: 0.8                    # (14) read as |x| < 2 % of its peak for t > 0.8 s
+
 specs:
   - name: robust_stability
     label: "(11)"

@@ -99,7 +99,7 @@ def test_fork_map_raises_the_error_of_a_failing_item_as_the_serial_loop():
 
 @needs_fork
 def test_parallel_simulations_equal_serial_bit_for_bit(raw):
-    raw["simulation"]["prefilter"] = "paper"  # no fit: the runs alone
+    raw["simulation"]["prefilter"] = "reference"  # no fit: the runs alone
     spec = qftopt.load_spec(raw)
     designs = {n: spec.reference_designs[n] for n in ("hand", "pi_only")}
     serial = {n: sm.simulate_design(spec, d, n, "small_step", quiet=True) for n, d in designs.items()}

@@ -28,7 +28,7 @@ def _spec(raw, **section):
     """The paper's spec with its simulation section changed (prefilter paper unless given)."""
     r = copy.deepcopy(raw)
     sim = r["simulation"]
-    sim["prefilter"] = "paper"
+    sim["prefilter"] = "reference"
     sim.update(section)
     return qftopt.load_spec(r)
 
@@ -199,7 +199,7 @@ def _harness():
 @pytest.fixture
 def small_spec_file(raw, tmp_path):
     r = copy.deepcopy(raw)
-    r["simulation"]["prefilter"] = "paper"
+    r["simulation"]["prefilter"] = "reference"
     r["simulation"]["scenarios"] = {
         "small_step": {"kind": "reference_step", "size": 1e-3, "duration": 1.5, "members": ["nominal"]},
         "small_load": {"kind": "disturbance_step", "force": 1, "duration": 1.5, "members": ["nominal"]}}
@@ -223,7 +223,7 @@ def test_cli_json_and_plots(small_spec_file, tmp_path, capsys):
     assert set(data["designs"]) == {"hand", "pi_only"}
     hand = data["designs"]["hand"]
     assert hand["gains"] == {"Kp": 20.0, "Ki": 26.0, "K_PL": 5e-6, "tau_HP": pytest.approx(1 / 15)}
-    assert hand["prefilter"]["source"] == "paper" and hand["prefilter"]["dc_gain"] == pytest.approx(0.9976, abs=1e-4)
+    assert hand["prefilter"]["source"] == "reference" and hand["prefilter"]["dc_gain"] == pytest.approx(0.9976, abs=1e-4)
     s = hand["scenarios"]["small_step"]
     run = s["runs"][0]
     assert set(run) >= {"member", "nonlinear", "linear", "agreement", "saturation", "diagnosis"}
@@ -281,7 +281,7 @@ def test_write_report_simulation_optional(raw, tmp_path, monkeypatch):
     spec = _spec(raw, scenarios={"s": {"kind": "reference_step", "size": 1e-3, "duration": 1, "members": ["nominal"]}})
     calls = []
     monkeypatch.setattr(rp, "analyze", lambda *a, **k: calls.append(1) or {})
-    monkeypatch.setattr(rp, "render", lambda spec, an, o, e, sim=None: "SIM" if sim else "NOSIM")
+    monkeypatch.setattr(rp, "render", lambda spec, an, o, e, sim=None, **kw: "SIM" if sim else "NOSIM")
     assert open(rp.write_report(spec, {"hand": spec.reference_designs["hand"]}, str(tmp_path / "a.html"),
                                 simulation=False)).read() == "NOSIM"
     assert open(rp.write_report(spec, {"hand": spec.reference_designs["hand"]}, str(tmp_path / "b.html"))

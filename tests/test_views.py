@@ -211,12 +211,12 @@ def test_bounds_reject_a_spec_not_bilinear_in_the_controller(raw, hand):
 def test_paper_prefilter_misses_absolute_tracking_by_half_a_db_near_3_rad_s(paper_spec, hand):
     # notes.md: "even the nominal member with the hand design misses T_L by ≈ 0.5 dB near 3 rad/s".
     data = pf.tracking_data(paper_spec, hand, family=mem.nominal(paper_spec))
-    m = pf.tracking_margins(pf.paper_prefilter(), data)
+    m = pf.tracking_margins(pf.reference_prefilter(paper_spec), data)
     assert m.min() == pytest.approx(-0.512, abs=0.01)  # measured −0.512 dB
     assert data["omega"][np.argmin(m)] == pytest.approx(2.85, abs=0.05)  # measured 2.851 rad/s
     # the lower bound binds: |F·T| < |T_L| there
     i = np.argmin(m)
-    assert db(pf.paper_prefilter()(1j * data["omega"][i])) + data["tmin_db"][i] < data["tl_db"][i]
+    assert db(pf.reference_prefilter(paper_spec)(1j * data["omega"][i])) + data["tmin_db"][i] < data["tl_db"][i]
 
 
 def test_fitted_prefilter_meets_absolute_tracking_for_every_checked_member(paper_spec, analyses):
@@ -232,12 +232,12 @@ def test_fitted_prefilter_meets_absolute_tracking_for_every_checked_member(paper
     assert report.verified, [(s.name, s.worst_margin_db) for s in report.specs]
     assert [s.name for s in report.specs] == ["tracking_upper", "tracking_lower"]
     # the paper's F on the checker's members: worse than −0.5 dB (measured −0.552 dB at 2.92 rad/s)
-    assert a["paper_f"]["margin_db"] < -0.5 and 2 < a["paper_f"]["omega"] < 4
-    assert a["paper_f"]["nominal_margin_db"] == pytest.approx(-0.512, abs=0.01)
+    assert a["reference_f"]["margin_db"] < -0.5 and 2 < a["reference_f"]["omega"] < 4
+    assert a["reference_f"]["nominal_margin_db"] == pytest.approx(-0.512, abs=0.01)
 
 
 def test_paper_prefilter_fails_the_checker(paper_spec, hand):
-    report = pf.verify_absolute_tracking(paper_spec, hand, pf.paper_prefilter())
+    report = pf.verify_absolute_tracking(paper_spec, hand, pf.reference_prefilter(paper_spec))
     low = next(s for s in report.specs if s.name == "tracking_lower")
     assert not report.verified and low.worst_margin_db < -0.5 and 2 < low.omega < 4
     assert report.margins is None  # F is outside the loop: the design's own check has its margins

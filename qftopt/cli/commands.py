@@ -66,20 +66,26 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_solve(args) -> int:
+    import qftopt
     from qftopt.common.output import write_json
-    from qftopt.synthesis.rounds import solve
     from qftopt.spec.format import load_spec
     from qftopt.views.text import format_round, format_solve
 
     spec = load_spec(args.spec)
     _check_output_paths(args, spec)
+    if args.plots or args.report:  # the Nichols views need a controller and a plant: say so before the solve
+        from qftopt.views.settings import require_loop, resolve
+
+        require_loop(spec, resolve(spec))
     progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
-    result = solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds, progress=progress,
-                   mode=args.mode)
-    print(format_solve(spec, result))
+    result = qftopt.solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds,
+                          progress=progress, mode=args.mode)
+    print(format_solve(spec, result), flush=True)
     data = result.to_dict()
     if spec.notes:
         data["notes"] = list(spec.notes)
+    if args.json:  # the result first: nothing after this can lose it
+        write_json(args.json, data, protect=[args.spec])
     if args.plots or args.report or args.json:
         from qftopt.report import analyze_all, make_plots, write_report
 
@@ -103,6 +109,8 @@ def _cmd_solve(args) -> int:
                 data["prefilter"]["worst_margin_db"] = checked.worst_margin_db
         if analyses[name].get("time") is not None:
             data["time_domain"] = analyses[name]["time"]
+        if args.json and ("prefilter" in data or "time_domain" in data):
+            write_json(args.json, data, protect=[args.spec])
         if args.plots or args.report:  # every figure drawn once (files and page), with the simulations
             from qftopt.report import render_outputs
 
@@ -118,8 +126,6 @@ def _cmd_solve(args) -> int:
                                 simulation=out["simulation"], figures=out["figures"],
                                 simulation_images=out["simulation_images"])
             print(f"wrote {page}")
-    if args.json:
-        write_json(args.json, data, protect=[args.spec])
     met = result.verified or result.status == "met_at_design_frequencies"
     return EXIT_VERIFIED if met else EXIT_NOT_VERIFIED
 

@@ -71,6 +71,18 @@ STATE_NAMES = ("x_p", "v_p", "P1", "P2", "x_v")
 #: (Table I: 51.8e-10).
 TABLE1_CONSISTENT_OVERRIDES: dict[str, float] = {"Ps": 5.0e5}
 
+SIMULATION_CONTROLLER = ("Kp", "Ki", "K_PL", "tau_HP")
+"""The gains of :func:`pi_pressure_feedback_controller` a spec's ``simulation.controller`` maps to
+tunables (or numbers)."""
+
+SIMULATION_MEMBER_KEYS = ("M", "b", "tau_v", "x_p")
+"""What a ``simulation.members`` entry may set: mass, friction, spool time constant, piston position."""
+
+SIMULATION_DEFAULTS = dict(TABLE1_CONSISTENT_OVERRIDES)
+"""Parameters a ``simulation:`` section assumes unless it sets them: the supply pressure 5e5 Pa
+**absolute**, the reading of the paper's "5 bars" that reproduces Table I (balance pressure
+3.70 bar, S = E, velocity constant 0.829 m/(V s)), not the class's 6e5 Pa default."""
+
 
 # ---------------------------------------------------------------------------
 # Parameters

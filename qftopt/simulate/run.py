@@ -104,7 +104,7 @@ def resolve_prefilter(spec, sim: SimulationSpec, design: dict, given=None, setti
     Returns
     -------
     (num, den, source) : (list, list, str)
-        Coefficients (highest power first); ``source`` is ``fitted``, ``paper``, ``none``,
+        Coefficients (highest power first); ``source`` is ``fitted``, ``reference``, ``none``,
         ``spec`` or ``given``.
     """
     from qftopt.views import prefilter as pf
@@ -115,9 +115,12 @@ def resolve_prefilter(spec, sim: SimulationSpec, design: dict, given=None, setti
         return list(given[0]), list(given[1]), "given"
     if sim.prefilter == "none":
         return [1.0], [1.0], "none"
-    if sim.prefilter == "paper":
-        f = pf.paper_prefilter()
-        return f.num, f.den, "paper"
+    if sim.prefilter == "reference":
+        f = pf.reference_prefilter(spec, settings)
+        if f is None:
+            raise SpecError("prefilter 'reference' needs views.reference_prefilter in the spec",
+                            "simulation.prefilter", file=spec.file)
+        return f.num, f.den, "reference"
     if sim.prefilter == "fitted":
         from qftopt.views.settings import resolve
 

@@ -4,9 +4,8 @@ Parsed from ``spec.raw["simulation"]`` by :func:`parse_simulation`; every proble
 :class:`~qftopt.errors.SpecError` with a key path ``simulation.…``. The format is documented
 key by key in ``docs/simulation.md``; the model in ``docs/nonlinear_model.md``.
 
-Supply pressure: the section's default is ``Ps = 5e5`` Pa **absolute** (the reading of the
-paper's "5 bars" that reproduces Table I: balance pressure 3.70 bar, S = E, velocity constant
-0.829 m/(V s)), not the model class's 6e5 default; see ``docs/simulation.md``.
+What a model takes (its controller gains, the member keys, the parameters assumed unless the
+section sets them) comes from the model's module, e.g. :data:`qftopt.models.pneumatic.SIMULATION_DEFAULTS`.
 """
 
 from __future__ import annotations
@@ -19,13 +18,13 @@ from typing import Any, Mapping
 
 from qftopt.errors import SpecError
 
-MODELS = ("pneumatic",)
+MODELS = {"pneumatic": "qftopt.models.pneumatic"}
+"""Model name → module (with ``SIMULATION_CONTROLLER``, ``SIMULATION_MEMBER_KEYS``, ``SIMULATION_DEFAULTS``)."""
 SCENARIO_KINDS = ("reference_step", "disturbance_step", "staircase")
 SECTION_KEYS = ("model", "parameters", "controller", "prefilter", "sample_time", "output_step",
                 "tolerance", "report", "members", "scenarios", "description")
-MEMBER_KEYS = ("M", "b", "tau_v", "x_p")
-CONTROLLER_KEYS = ("Kp", "Ki", "K_PL", "tau_HP")
-PREFILTER_WORDS = ("fitted", "paper", "none")
+PREFILTER_WORDS = ("fitted", "reference", "none")
+"""``reference``: the spec's ``views.reference_prefilter``, held fixed."""
 SCENARIO_KEYS = {
     "reference_step": ("kind", "size", "position", "t_step", "duration", "members", "prefilter", "description"),
     "disturbance_step": ("kind", "force", "load", "position", "t_step", "duration", "members", "prefilter",
@@ -34,7 +33,6 @@ SCENARIO_KEYS = {
 }
 
 #: Defaults of the section (documented in docs/simulation.md).
-DEFAULT_PARAMETERS = {"Ps": 5.0e5}
 DEFAULT_T_STEP = 0.1
 DEFAULT_DURATION = 3.0
 DEFAULT_DWELL = 1.5
@@ -135,13 +133,13 @@ class SimulationSpec:
     model : str
         ``"pneumatic"`` (:mod:`qftopt.models.pneumatic`).
     overrides : dict
-        Model parameter overrides as given, merged over :data:`DEFAULT_PARAMETERS`.
+        Model parameter overrides as given, merged over the model's ``SIMULATION_DEFAULTS``.
     params : PneumaticParams
         The base model parameters (members change ``M, b, tau_v``).
     controller : dict
-        Controller gain (``Kp, Ki, K_PL, tau_HP``) → tunable name (or a number).
+        Controller gain (the model's ``SIMULATION_CONTROLLER``) → tunable name (or a number).
     prefilter : str or tuple
-        ``"fitted"``, ``"paper"``, ``"none"`` or ``(num, den)``.
+        ``"fitted"``, ``"reference"``, ``"none"`` or ``(num, den)``.
     sample_time : float or None
         Controller sample time Ts, s (zero-order hold); ``None``: continuous.
     output_step : float
@@ -288,13 +286,15 @@ def _prefilter(pre: Any, ppath: str):
 
 
 def _parse(spec, data: Any) -> SimulationSpec:
-    from qftopt.models.pneumatic import PneumaticParams
+    import importlib
 
     path = "simulation"
     _keys(data, path, SECTION_KEYS, ("scenarios",))
     model = data.get("model", "pneumatic")
     if model not in MODELS:
         raise SpecError(f"unknown model {model!r}; models: {', '.join(MODELS)}", f"{path}.model")
+    module = importlib.import_module(MODELS[model])
+    PneumaticParams = module.PneumaticParams
 
     # model parameters
     given = data.get("parameters") or {}
@@ -302,7 +302,7 @@ def _parse(spec, data: Any) -> SimulationSpec:
         raise SpecError(f"expected a mapping of model parameter → value, got {_typename(given)}",
                         f"{path}.parameters")
     names = [f.name for f in dataclasses.fields(PneumaticParams) if f.init]
-    overrides = dict(DEFAULT_PARAMETERS)
+    overrides = dict(module.SIMULATION_DEFAULTS)
     for key, value in given.items():
         kpath = f"{path}.parameters.{key}"
         if key not in names:
@@ -319,9 +319,9 @@ def _parse(spec, data: Any) -> SimulationSpec:
 
     # controller mapping: gain -> tunable (or a number)
     ctrl_raw = data.get("controller") or {}
-    _keys(ctrl_raw, f"{path}.controller", CONTROLLER_KEYS)
+    _keys(ctrl_raw, f"{path}.controller", module.SIMULATION_CONTROLLER)
     controller = {}
-    for key in CONTROLLER_KEYS:
+    for key in module.SIMULATION_CONTROLLER:
         value = ctrl_raw.get(key, key)
         kpath = f"{path}.controller.{key}"
         if isinstance(value, str) and value.isidentifier():
@@ -351,7 +351,7 @@ def _parse(spec, data: Any) -> SimulationSpec:
     if not isinstance(report, bool):
         raise SpecError(f"expected true or false, got {_typename(report)}", f"{path}.report")
 
-    members = _members(spec, data.get("members"), params, f"{path}.members")
+    members = _members(spec, data.get("members"), params, f"{path}.members", module.SIMULATION_MEMBER_KEYS)
     scenarios = _scenarios(data.get("scenarios"), members, params, out_step, f"{path}.scenarios")
     return SimulationSpec(model, overrides, params, controller, prefilter, ts, out_step, tol, report,
                           members, scenarios)
@@ -388,7 +388,7 @@ def _xp_range(spec, params):
     return tuple((v - params.V10) / params.A for v in (p.min, p.nominal, p.max))
 
 
-def _members(spec, data: Any, params, path: str) -> dict:
+def _members(spec, data: Any, params, path: str, keys: tuple) -> dict:
     defaults = {"M": params.M, "b": params.b, "tau_v": params.tau_v, "x_p": 0.0}
     if data is None:
         return {"nominal": Member("nominal", **defaults)}
@@ -399,7 +399,7 @@ def _members(spec, data: Any, params, path: str) -> dict:
         mpath = f"{path}.{name}"
         _name(name, path)
         values = {} if values is None else values
-        _keys(values, mpath, MEMBER_KEYS)
+        _keys(values, mpath, keys)
         vals = dict(defaults)
         for key, value in values.items():
             vals[key] = _member_value(spec, key, value, params, f"{mpath}.{key}")

@@ -324,6 +324,8 @@ class Spec:
     notes : list of str
         What the user should know that is not an error (ranges cut to the measured range,
         design frequencies moved to measured ones, members measured at other frequencies).
+    views : ViewSettings or None
+        How the QFT views see the loop (:mod:`qftopt.spec.views`), checked at load time.
     """
 
     name: str
@@ -349,6 +351,7 @@ class Spec:
     measured: dict = field(default_factory=dict)
     measured_labels: tuple = ()
     notes: list = field(default_factory=list)
+    views: Any = field(default=None, repr=False)
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import spec_repr
@@ -627,6 +630,11 @@ def _build(data: Mapping, file: str) -> Spec:
     for name, values in refs.items():
         _name(name, "reference_designs")
         spec.reference_designs[name] = _validate_design(spec, values, f"reference_designs.{name}")
+    from qftopt.spec.proper import check_proper
+    from qftopt.spec.views import view_settings
+
+    check_proper(spec)
+    spec.views = view_settings(spec)
     return spec
 
 

@@ -160,6 +160,9 @@ class Result:
     solve_seconds : float
     nlp : dict
         Size of the last NLP: ``variables``, ``constraints``, ``candidates``, ``ipopt_iterations``.
+    at_box_limits : list of dict
+        The tunables of ``design`` at a limit of their box (:func:`qftopt.spec.box.at_box_limits`):
+        there the box, not the specs, decided the value.
     """
 
     design: dict
@@ -175,6 +178,7 @@ class Result:
     binding: list
     solve_seconds: float
     nlp: dict
+    at_box_limits: list = field(default_factory=list)
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import result_repr
@@ -211,6 +215,7 @@ class Result:
             },
             "nlp": self.nlp,
             "solve_seconds": self.solve_seconds,
+            "at_box_limits": self.at_box_limits,
         }
 
 

@@ -7,8 +7,8 @@ writes those bytes through :func:`qftopt.common.output.write_text` and :func:`sa
 
 The figures have fixed margins and gaps in inches (:func:`fixed_layout`) rather than
 ``tight_layout`` and ``bbox_inches="tight"``: both measure every text's extent in an extra
-layout pass, the latter once more per saved format; on the paper's report that was about
-40 % of the time of drawing a figure. So each format is drawn exactly once.
+layout pass, the latter once more per saved format; on the report of ``specs/paper.yaml``
+that was about 40 % of the time of drawing a figure. So each format is drawn exactly once.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from qftopt.common.output import write_text  # noqa: E402
 from qftopt.evaluate.response import bound_response, db, frequency_response  # noqa: E402
 from qftopt.spec.format import Spec, log_grid  # noqa: E402
 from qftopt.views.settings import ViewSettings, nichols_phase, nominal_loop, resolve  # noqa: E402
+from qftopt.views.text import scaled_unit  # noqa: E402
 
 # Titles at the top of their axes (``axes.titley`` 1.0, matplotlib's own place for them when no
 # tick labels sit on top): left automatic, matplotlib measures every tick label of the axes at
@@ -93,48 +94,66 @@ def figure_bytes(fig, fmt: str = "png", dpi: float = 90) -> bytes:
     return buf.getvalue()
 
 
+def phase_window(marker_phases) -> tuple:
+    """The Nichols chart's phase axis, degrees: [−360, 0] widened in steps of 45° to hold every
+    design-frequency marker (a delayed loop's phase falls below −360°)."""
+    ph = np.asarray(marker_phases, dtype=float)
+    ph = ph[np.isfinite(ph)]
+    lo = min(-360.0, 45.0 * np.floor((ph.min() - 10.0) / 45.0)) if len(ph) else -360.0
+    hi = max(0.0, 45.0 * np.ceil((ph.max() + 10.0) / 45.0)) if len(ph) else 0.0
+    return float(lo), float(hi)
+
+
 def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
             settings: ViewSettings | None = None):
     """Nichols chart: intersection bounds B(ω), the nominal loop, design-frequency markers.
 
+    The phase axis holds every marker (:func:`phase_window`); the bounds, periodic in phase
+    with 360°, are drawn on every period the axis shows.
+
     Returns
     -------
     fig, data : Figure, dict
-        ``data``: ``phase_deg``, ``mag_db`` of the loop curve and ``markers`` (ω, phase, dB).
+        ``data``: ``phase_deg``, ``mag_db`` of the loop curve, ``markers`` (ω, phase, dB) and
+        ``phase_window`` (degrees).
     """
     st = resolve(spec, settings)
     mags = np.linspace(st.magnitude_range_db[0], st.magnitude_range_db[1], 481)
-    fig, ax = plt.subplots(figsize=(9, 6.5))
-    colors = _colors(len(bounds.omega))
-    for b, c in zip(bounds.intersection, colors):
-        dist = bounds_distance = b.distance_db(mags)
-        if np.all(bounds_distance > 0):
-            continue
-        cs = ax.contour(b.phase_deg, mags, dist.T, levels=[0.0], colors=[c], linewidths=1.6)
-        ax.clabel(cs, fmt={0.0: f"B({b.omega:g})"}, fontsize=8, inline=True)
-        ax.contourf(b.phase_deg, mags, dist.T, levels=[-1e4, 0.0], colors=[c], alpha=0.06)
     if spec.measured:  # the nominal loop where it is measured
         w = spec.measured_omega()
     else:
         w = log_grid(min(0.1, bounds.omega[0] / 2), max(1000.0, bounds.omega[-1] * 2), 100)
     loop = nominal_loop(spec, spec.validate_design(design), st, w)
     ph, mg = nichols_phase(loop), db(loop)
-    ax.plot(ph, mg, "k-", lw=1.8, label="nominal loop $L_{0}(j\\omega)$")
     lm = nominal_loop(spec, spec.validate_design(design), st, bounds.omega)
     mph = np.interp(np.log(bounds.omega), np.log(w), ph)
+    lo, hi = phase_window(mph)
+    fig, ax = plt.subplots(figsize=(9, 6.5))
+    colors = _colors(len(bounds.omega))
+    periods = range(int(np.floor(lo / 360.0)) + 1, int(np.ceil(hi / 360.0)) + 1)  # bounds on (-360, 0] + 360 k
+    for b, c in zip(bounds.intersection, colors):
+        dist = b.distance_db(mags)
+        if np.all(dist > 0):
+            continue
+        for k in periods:
+            cs = ax.contour(b.phase_deg + 360.0 * k, mags, dist.T, levels=[0.0], colors=[c], linewidths=1.6)
+            if k == 0 or len(periods) == 1:
+                ax.clabel(cs, fmt={0.0: f"B({b.omega:g})"}, fontsize=8, inline=True)
+            ax.contourf(b.phase_deg + 360.0 * k, mags, dist.T, levels=[-1e4, 0.0], colors=[c], alpha=0.06)
+    ax.plot(ph, mg, "k-", lw=1.8, label="nominal loop $L_{0}(j\\omega)$")
     markers = []
     for om, p, m, c in zip(bounds.omega, mph, db(lm), colors):
         ax.plot(p, m, "o", ms=7, color=c, mec="k", label=f"ω = {om:g} rad/s")
         markers.append((float(om), float(p), float(m)))
-    ax.set_xlim(-360, 0)
+    ax.set_xlim(lo, hi)
     ax.set_ylim(*st.magnitude_range_db)
-    ax.set_xticks(np.arange(-360, 1, 45))
+    ax.set_xticks(np.arange(lo, hi + 1, 45 if hi - lo <= 720 else 90))
     ax.set_xlabel("open-loop phase ∠L₀(jω) (deg)")
     ax.set_ylabel("open-loop magnitude |L₀(jω)| (dB)")
     ax.set_title(title or "QFT bounds B(ω) and nominal loop (shaded: forbidden side)")
     ax.legend(loc="lower left", fontsize=8, ncol=2)
     fixed_layout(fig, left=0.8, right=0.2, bottom=0.6, top=0.4)
-    return fig, {"phase_deg": ph, "mag_db": mg, "omega": w, "markers": markers}
+    return fig, {"phase_deg": ph, "mag_db": mg, "omega": w, "markers": markers, "phase_window": (lo, hi)}
 
 
 def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
@@ -215,15 +234,25 @@ def _pade_note(spec: Spec) -> str:
     return f" (delays: Padé order {STEP_PADE_ORDER})" if spec.delayed else ""
 
 
-def steps(spec: Spec, figures: dict, title: str = ""):
+def steps(spec: Spec, figures: dict, title: str = "", settings: ViewSettings | None = None):
     """Step responses, one column per design: reference step (with its prefilter) against the
-    T_L and T_U steps, and the unit disturbance step (the paper's Figs. 7, 8).
+    T_L and T_U steps, and the unit disturbance step, labelled with the output and units of
+    the spec's views (``views.output_name``, ``output_unit``, ``disturbance_unit``).
 
     Parameters
     ----------
     figures : dict
         Design name → :class:`~qftopt.views.timedomain.StepFigures`.
+    settings : ViewSettings, optional
+        The spec's own by default; a ``settling_time`` is drawn beside the measured one.
     """
+    st = resolve(spec, settings)
+    out, ou, du = st.output_name or "output", st.output_unit or "", st.disturbance_unit or ""
+    ref_label = f"{out} ({ou} per {ou} of step)" if ou else f"{out} (per unit step)"
+    peaks = [np.nanmax(np.abs(f.disturbance)) for f in figures.values() if f.disturbance is not None]
+    factor, dunit = scaled_unit(max(peaks, default=0.0), ou)
+    dist_label = f"{out} ({dunit} per {du})" if (dunit and du) else (
+        f"{out} ({dunit} per unit disturbance)" if dunit else f"{out} (per unit disturbance)")
     names = list(figures)
     fig, axes = plt.subplots(2, len(names), figsize=(5.2 * len(names), 7), squeeze=False, sharey="row")
     tmax = max(f.t[-1] for f in figures.values())
@@ -237,27 +266,28 @@ def steps(spec: Spec, figures: dict, title: str = ""):
         if f.y_upper is not None:
             ax.plot(f.t, f.y_upper, "r--", lw=1.2, label="T_U step")
             ax.plot(f.t, f.y_lower, "m--", lw=1.2, label="T_L step")
-        ax.set_xlim(0, min(tmax, 3.0))
+        ax.set_xlim(0, tmax if st.step_plot_duration is None else min(tmax, st.step_plot_duration))
         ax.set_title(f"{name}: reference unit step{_pade_note(spec)}", fontsize=10)
         ax.set_xlabel("time t (s)")
-        ax.set_ylabel("position x_p (m per m of step)")
+        ax.set_ylabel(ref_label)
         _legend(ax, loc="lower right")
         ax = axes[1, j]
         if f.disturbance is not None:
             if len(f.family) <= 60:  # the oscillation of single members shows
-                ax.plot(f.t, 1e3 * f.disturbance[1:].T, color="C1", lw=0.5, alpha=0.5)
+                ax.plot(f.t, factor * f.disturbance[1:].T, color="C1", lw=0.5, alpha=0.5)
                 ax.plot([], [], color="C1", lw=0.5, label=f"{len(f.family)} members")
             else:
-                ax.fill_between(f.t, 1e3 * f.disturbance.min(axis=0), 1e3 * f.disturbance.max(axis=0), color="C1",
-                                alpha=0.35, label=f"{len(f.family)} members")
-            ax.plot(f.t, 1e3 * f.disturbance[0], "k", lw=1.2, label="nominal member")
+                ax.fill_between(f.t, factor * f.disturbance.min(axis=0), factor * f.disturbance.max(axis=0),
+                                color="C1", alpha=0.35, label=f"{len(f.family)} members")
+            ax.plot(f.t, factor * f.disturbance[0], "k", lw=1.2, label="nominal member")
             worst = np.nanmax(f.settling_time)
             ax.axvline(worst, color="k", ls=":", label=f"2 % of peak after {worst:.2f} s (worst)")
-            ax.axvline(0.8, color="r", ls="--", lw=0.8, label="0.8 s (paper)")
-        ax.set_xlim(0, min(tmax, 3.0))
+            if st.settling_time is not None:
+                ax.axvline(st.settling_time, color="r", ls="--", lw=0.8, label=f"{st.settling_time:g} s (required)")
+        ax.set_xlim(0, tmax if st.step_plot_duration is None else min(tmax, st.step_plot_duration))
         ax.set_title(f"{name}: unit disturbance step{_pade_note(spec)}", fontsize=10)
         ax.set_xlabel("time t (s)")
-        ax.set_ylabel("position x_p (mm per N)")
+        ax.set_ylabel(dist_label)
         _legend(ax, loc="upper right")
     if title:
         fig.suptitle(title)

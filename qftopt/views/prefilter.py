@@ -8,8 +8,8 @@ smallest ``20·log10|T|`` over the members, the worst absolute-tracking margin o
 
 which :func:`fit_prefilter` maximizes (an epigraph problem solved with SLSQP from several
 starts). The structure is ``F(s) = k·Π(s + z_i)/Π(s + p_j)`` with ``F(0) = 1`` (so
-``k = Πp/Πz``), parametrized by ``log z`` and ``log p`` for positivity; the default is the
-paper's ``k(s + z)/((s + p1)(s + p2))``.
+``k = Πp/Πz``), parametrized by ``log z`` and ``log p`` for positivity; the default is
+``k(s + z)/((s + p1)(s + p2))``, one zero and two poles.
 
 :func:`verify_absolute_tracking` hands the fitted ``F`` to the independent checker, as two
 extra specs ``F·T ≤ T_U`` and ``F·T ≥ T_L`` over the tracking range.
@@ -28,11 +28,6 @@ from qftopt.spec.members import Family
 from qftopt.evaluate.response import bound_response, db, frequency_response
 from qftopt.spec.format import Spec, load_spec, log_grid
 from qftopt.views.settings import ViewSettings, resolve
-
-PAPER_F16 = (8.6, (5.8,), (2.5, 20.0))
-"""The paper's prefilter (16): F(s) = 8.6(s+5.8)/((s+2.5)(s+20)), as (gain, zeros, poles)
-with factors ``(s + z)``; note F(0) = 0.9976, not exactly 1."""
-
 
 @dataclass
 class Prefilter:
@@ -201,10 +196,13 @@ def fit_prefilter(spec: Spec, design: dict, settings: ViewSettings | None = None
     return f
 
 
-def paper_prefilter() -> Prefilter:
-    """The paper's F (16), held fixed."""
-    k, z, p = PAPER_F16
-    return Prefilter(k, z, p)
+def reference_prefilter(spec: Spec, settings: ViewSettings | None = None) -> Prefilter | None:
+    """The spec's published prefilter (``views.reference_prefilter``), held fixed, or ``None``."""
+    st = resolve(spec, settings)
+    if st.reference_prefilter is None:
+        return None
+    k, z, p = st.reference_prefilter
+    return Prefilter(k, tuple(z), tuple(p))
 
 
 def with_prefilter_spec(spec: Spec, f: Prefilter, settings: ViewSettings | None = None) -> Spec:
@@ -214,6 +212,8 @@ def with_prefilter_spec(spec: Spec, f: Prefilter, settings: ViewSettings | None 
     item = spec.specs[st.nodes["tracking"]]
     raw = copy.deepcopy(spec.raw)
     raw.pop("controller", None)  # spec.raw holds the controller structures expanded into blocks and tunables
+    raw.pop("views", None)  # its names refer to the spec's own specs
+    raw.pop("simulation", None)
     name = "F_prefilter"
     while name in raw.get("blocks", {}):
         name += "_"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from qftopt.spec.box import at_box_limits
 from qftopt.verify.check import CheckReport
 from qftopt.spec.format import Spec
 
@@ -12,6 +13,23 @@ def fmt_value(value: float, unit: str = "") -> str:
     """A number with 4 significant digits and its unit."""
     text = f"{value:.4g}"
     return f"{text} {unit}".rstrip()
+
+
+PREFIXABLE = ("m", "N", "V", "A", "Pa", "W", "rad")
+"""Units :func:`scaled_unit` may give a milli or micro prefix."""
+
+
+def scaled_unit(largest: float, unit: str) -> tuple:
+    """A factor and the prefixed unit that show values up to ``largest`` (in ``unit``) as numbers
+    of at least 0.1: ``(1e3, "mm/N")`` for 3.2e-4 m/N. Units not in :data:`PREFIXABLE` (in the
+    numerator) stay as they are."""
+    head, sep, tail = unit.partition("/")
+    if head not in PREFIXABLE or not np.isfinite(largest) or largest <= 0:
+        return 1.0, unit
+    for factor, prefix in ((1.0, ""), (1e3, "m"), (1e6, "µ")):
+        if abs(largest) * factor >= 0.1:
+            break
+    return factor, f"{prefix}{head}{sep}{tail}"
 
 
 def format_design(spec: Spec, design: dict) -> str:
@@ -150,6 +168,12 @@ def format_solve(spec: Spec, result) -> str:
             lines.append("  " + result.message)
     lines.append(f"  {format_design(spec, result.design)}")
     lines.append(f"  objective {spec.objective_text} = {fmt_value(result.objective, unit)}")
+    box = at_box_limits(spec, result.design)
+    if box:
+        lines.append("  the box decides: " + ", ".join(
+            f"{b['name']} = {fmt_value(b['value'], b['unit'])} at its {b['limit']} "
+            f"(tunables.{b['name']}.{b['limit']} = {fmt_value(b['bound'], b['unit'])})" for b in box)
+            + "; a wider box may give a better design")
     lines.append(format_report(spec, result.report, "checker on this design:"))
     lines.append("comparison (checker verdict on each design):")
     lines.append(f"  {'design':<20} {'objective':>16}  {'worst margin':>13}  verdict")

@@ -2,10 +2,11 @@
 
 - Reference step through the prefilter, ``F·T``: 90 % rise time (first time the output
   reaches 90 % of its final value) and overshoot (peak above the final value, % of it),
-  against the step responses of the tracking bounds ``T_L`` (slowest allowed; the paper:
-  over-damped, 90 % rise time 0.7 s) and ``T_U`` (fastest; 0.2 s, 2 % overshoot).
-- Unit disturbance step through ``T_D``: the settling time, after which ``|x(t)|`` stays below
-  2 % of its peak (the paper reads (14) as "< 2 % of the peak for t > 0.8 s").
+  against the step responses of the tracking bounds ``T_L`` (slowest allowed) and ``T_U``
+  (fastest): those of a ``spread`` spec, or the bounds of an upper and a lower spec on one
+  expression (a ``tracking`` spec, whose prefilter is part of the expression).
+- Unit disturbance step through the disturbance function: the settling time, after which
+  ``|y(t)|`` stays below 2 % of its peak.
 
 The transfer functions are the exact zero/pole/gain forms of :mod:`qftopt.expressions.zpk` (common
 factors cancelled), converted to :class:`control.TransferFunction`.
@@ -54,8 +55,8 @@ def steps(systems: list, t: np.ndarray) -> np.ndarray:
     :data:`STEP_BATCH` at a time are one block-diagonal state-space system (``control.append``)
     with a unit step on every input: the blocks are decoupled, so output ``i`` is the step
     response of system ``i``, and python-control discretizes and steps through time once per
-    batch instead of once per member (the paper's 33 disturbance responses: 0.09-0.18 s
-    instead of 0.45-0.53 s, equal to 1.4e-13 of their peak).
+    batch instead of once per member (33 disturbance responses of ``specs/paper.yaml``:
+    0.09-0.18 s instead of 0.45-0.53 s, equal to 1.4e-13 of their peak).
     """
     out = np.empty((len(systems), len(t)))
     for a in range(0, len(systems), STEP_BATCH):
@@ -107,15 +108,19 @@ class StepFigures:
         Time grid, s.
     family : Family
     reference : numpy.ndarray or None
-        Reference unit-step responses through the prefilter, (members, len(t)), m per m.
+        Reference unit-step responses through the prefilter, (members, len(t)), output per
+        unit reference.
     disturbance : numpy.ndarray or None
-        Unit disturbance step responses, (members, len(t)), m per N.
+        Unit disturbance step responses, (members, len(t)), output per unit disturbance.
     y_lower, y_upper : numpy.ndarray or None
         Step responses of ``T_L`` and ``T_U``.
     rise_time, overshoot_pct, settling_time, peak : numpy.ndarray
-        Per member (s, %, s, m/N); nan where not computed.
+        Per member (s, %, s, output per unit disturbance); nan where not computed.
     bounds : dict
         ``rise_time_lower``/``rise_time_upper`` (s) and ``overshoot_upper`` (%) of the tracking bounds.
+    units : dict
+        ``output`` and ``disturbance``: the units of the output and of the disturbance input
+        (``""`` when the spec's views do not say).
     """
 
     t: np.ndarray
@@ -129,6 +134,7 @@ class StepFigures:
     settling_time: np.ndarray
     peak: np.ndarray
     bounds: dict
+    units: dict = field(default_factory=dict)
 
     def summary(self, spec: Spec) -> dict:
         """Worst member and value of each figure, as plain data (JSON)."""
@@ -151,12 +157,21 @@ class StepFigures:
         worst("rise_time_90", self.rise_time, "s")
         worst("overshoot", self.overshoot_pct, "%")
         worst("disturbance_settling_2pct", self.settling_time, "s")
-        worst("disturbance_peak", self.peak, "m/N")
+        worst("disturbance_peak", self.peak, per_unit(self.units.get("output", ""), self.units.get("disturbance", "")))
         if self.reference is not None and self.y_lower is not None:
             above = float(np.max(self.reference - self.y_upper[None, :]))
             below = float(np.max(self.y_lower[None, :] - self.reference))
-            out["envelope_excursion"] = {"above_upper": above, "below_lower": below, "unit": "m/m"}
+            out_unit = self.units.get("output", "")
+            out["envelope_excursion"] = {"above_upper": above, "below_lower": below,
+                                         "unit": per_unit(out_unit, out_unit)}
         return out
+
+
+def per_unit(numerator: str, denominator: str) -> str:
+    """``"m/N"``; ``"m"`` without a denominator unit, ``"1/N"`` without a numerator unit."""
+    if not denominator:
+        return numerator
+    return f"{numerator or '1'}/{denominator}"
 
 
 def _horizon(poles_list: list) -> float:
@@ -203,9 +218,13 @@ def step_figures(spec: Spec, design: dict, prefilter=None, settings: ViewSetting
         for i, sys in enumerate(systems):
             final = float(np.real(control.dcgain(sys)))
             rise[i], ovs[i] = rise_time(t, ref[i], final), overshoot(ref[i], final)
-        if "tracking" in st.nodes:
-            item = spec.specs[st.nodes["tracking"]]
-            bt = transfer_functions(spec, mem.nominal(spec), design, {"U": item.upper, "L": item.lower})
+        if "tracking" in st.nodes or "band" in st.nodes:
+            if "tracking" in st.nodes:
+                item = spec.specs[st.nodes["tracking"]]
+                upper, lower = item.upper, item.lower
+            else:
+                upper, lower = (spec.specs[i].bound for i in st.nodes["band"])
+            bt = transfer_functions(spec, mem.nominal(spec), design, {"U": upper, "L": lower})
             up, lo = tf_from_zpk(*bt["U"].member(0)), tf_from_zpk(*bt["L"].member(0))
             y_up, y_lo = step(up, t), step(lo, t)
             bounds = {"rise_time_upper": rise_time(t, y_up, float(control.dcgain(up))),
@@ -215,4 +234,5 @@ def step_figures(spec: Spec, design: dict, prefilter=None, settings: ViewSetting
         dist = steps([tf_from_zpk(*tfs["disturbance"].member(i)) for i in range(n)], t)
         for i in range(n):
             sett[i], peak[i] = settling_time(t, dist[i]), np.max(np.abs(dist[i]))
-    return StepFigures(t, family, ref, dist, y_lo, y_up, rise, ovs, sett, peak, bounds)
+    units = {"output": st.output_unit or "", "disturbance": st.disturbance_unit or ""}
+    return StepFigures(t, family, ref, dist, y_lo, y_up, rise, ovs, sett, peak, bounds, units)

@@ -29,21 +29,26 @@ def _parse_sets(items: list[str]) -> dict:
 
 
 def _design_from_args(spec, args) -> tuple[str, dict]:
-    if args.design and args.set:
-        raise SpecError("give --design or --set, not both", "--design", file="<command line>")
+    """The design of ``--design NAME`` with the values of ``--set NAME=VALUE`` over it."""
+    base, name = {}, "--set"
     if args.design:
         if args.design not in spec.reference_designs:
             known = ", ".join(spec.reference_designs) or "none"
             raise SpecError(f"unknown design {args.design!r}; reference designs: {known}",
                             "reference_designs", file=spec.file)
-        return args.design, spec.reference_designs[args.design]
+        base, name = dict(spec.reference_designs[args.design]), args.design
+        if not args.set:
+            return name, spec.reference_designs[args.design]
     if args.set:
-        values = _parse_sets(args.set)
+        values = {**base, **_parse_sets(args.set)}
+        if args.design:
+            name = f"{args.design} with " + ", ".join(args.set)
         try:
-            return "--set", spec.validate_design(values, "--set")
+            return name, spec.validate_design(values, "--set")
         except SpecError as err:
             raise err.with_file("<command line>") from None
-    raise SpecError("give a design: --design NAME or --set NAME=VALUE ...", "--design", file="<command line>")
+    raise SpecError("give a design: --design NAME, --set NAME=VALUE ..., or both (--set over the named design)",
+                    "--design", file="<command line>")
 
 
 def _cmd_check(args) -> int:
@@ -149,7 +154,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="judge one design against every spec and member")
     p.add_argument("spec", help="the spec (YAML file)")
     p.add_argument("--design", help="a reference design named in the spec")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a tunable value (repeat)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="a tunable value (repeat); with --design, over that design's values")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON")
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("solve", help="find the minimum-objective design and verify it")

@@ -18,7 +18,7 @@ from qftopt.expressions import expr as ex
 from qftopt.spec import members as mem
 from qftopt.errors import SpecError
 from qftopt.spec.members import Family
-from qftopt.evaluate.response import transfer_functions
+from qftopt.evaluate.response import STEP_PADE_ORDER, transfer_functions
 from qftopt.spec.format import load_spec
 
 
@@ -62,8 +62,14 @@ def _family(spec, members: Any) -> Family:
     return mem.concat(parts)
 
 
-def closed_loops(spec: Any, design: Mapping[str, float], expr: str = "T", members: Any = None) -> list:
+def closed_loops(spec: Any, design: Mapping[str, float], expr: str = "T", members: Any = None,
+                 pade_order: int | None = None) -> list:
     """Per-member transfer functions of an expression as python-control systems.
+
+    A python-control transfer function holds no delay: an expression with a delay
+    ``exp(-tau*s)`` is given through the Padé model of each delay that the step responses use
+    (order :data:`~qftopt.evaluate.response.STEP_PADE_ORDER`), also a closed delayed loop
+    ``L/(1 + L)``, which has no exact rational form.
 
     Parameters
     ----------
@@ -76,6 +82,8 @@ def closed_loops(spec: Any, design: Mapping[str, float], expr: str = "T", member
     members : None, "nominal", Family, mapping or list of mappings
         The design members (default), the nominal member, a family, or members given by their
         uncertain parameter values (missing ones nominal; ``scenario`` optional).
+    pade_order : int, optional
+        Order of the Padé model of each delay (default :data:`~qftopt.evaluate.response.STEP_PADE_ORDER`).
 
     Returns
     -------
@@ -92,7 +100,12 @@ def closed_loops(spec: Any, design: Mapping[str, float], expr: str = "T", member
     if unknown:
         raise SpecError(f"unknown name(s) {sorted(unknown)}", "expr")
     family = _family(spec, members)
-    tf = transfer_functions(spec, family, design, {"f": node})["f"]
+    delayed = ex.has_delay(node, spec.blocks)
+    if pade_order is not None and (isinstance(pade_order, bool) or int(pade_order) != pade_order or
+                                   not 1 <= pade_order <= 20):
+        raise SpecError(f"expected a Padé order from 1 to 20, got {pade_order!r}", "pade_order")
+    order = (pade_order or STEP_PADE_ORDER) if delayed else None
+    tf = transfer_functions(spec, family, design, {"f": node}, pade_order=order)["f"]
     return [(family.member(i, spec.uncertain), _to_control(tf, i)) for i in range(len(family))]
 
 

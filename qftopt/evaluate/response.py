@@ -161,6 +161,12 @@ def bound_response(spec: Spec, node: ex.Node, omega: np.ndarray) -> np.ndarray:
     return np.broadcast_to(np.asarray(val, dtype=complex), s.shape).copy()
 
 
+STEP_PADE_ORDER = 8
+"""Order of the Padé model of each delay in step responses and in the python-control systems
+of :func:`qftopt.evaluate.interop.closed_loops`; every frequency-domain view and the checker
+use the exact delay."""
+
+
 def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
                        nodes: Mapping[str, ex.Node], rational_only: bool = True,
                        pade_order: int | None = None, measured_as_one: bool = False) -> dict:

@@ -587,6 +587,7 @@ def _build(data: Mapping, file: str) -> Spec:
         loop[key] = ex.parse(text, f"loop.{key}")
         _known_names(loop[key], known, f"loop.{key}")
         _check_delays(loop[key], blocks, tunables, f"loop.{key}")
+    _check_delay_signs(blocks, loop, parameters, scenarios)
     specs = _spec_items(data.get("specs"), known, blocks, tunables, loop_text)
     if measured:
         specs = _measured_ranges(specs, blocks, measured, notes)
@@ -918,6 +919,84 @@ def _check_delays(node, blocks: dict, tunables: Mapping, path: str) -> None:
                             "may depend on parameters only", path)
 
 
+def _check_delay_signs(blocks: dict, loop: dict, parameters: dict, scenarios: dict) -> None:
+    """A delay ``exp(-tau*s)`` needs ``tau >= 0``: a delay that is one parameter is checked at
+    that parameter's entry (``parameters.td.min``, ``scenarios.slow.td``), any other at the
+    corners of the parameter box (the block or loop key)."""
+    roots = [(f"blocks.{k}", v) for k, v in blocks.items()] + [(f"loop.{k}", v) for k, v in loop.items()]
+    for path, node in roots:
+        for d in ex.delays(node):
+            tau = ex.delay_time(d.argument)
+            if tau is None:
+                continue
+            name = _plain_name(tau)
+            if name in parameters:
+                _check_delay_parameter(parameters[name], scenarios, ex.to_text(d))
+                continue
+            value = _corner_minimum(tau, parameters, scenarios)
+            if value is not None and value < 0:
+                raise SpecError(f"a negative delay: {ex.to_text(d)} is {value:g} s for some member; a delay "
+                                "needs tau >= 0", path)
+
+
+def _plain_name(node) -> str | None:
+    """``td`` when ``node`` is ``td`` up to double negations and factors 1, else ``None``."""
+    sign = 1
+    while True:
+        if isinstance(node, ex.Neg):
+            sign, node = -sign, node.operand
+        elif isinstance(node, ex.Bin) and node.op in "*/" and isinstance(node.right, ex.Num) and node.right.value == 1:
+            node = node.left
+        elif isinstance(node, ex.Bin) and node.op == "*" and isinstance(node.left, ex.Num) and node.left.value == 1:
+            node = node.right
+        else:
+            return node.id if isinstance(node, ex.Name) and sign == 1 else None
+
+
+def _check_delay_parameter(p: Parameter, scenarios: dict, text: str) -> None:
+    path = f"parameters.{p.name}"
+    what = f"a negative delay: {text} needs {p.name} >= 0 s"
+    if p.kind == "uncertain" and p.min < 0:
+        raise SpecError(f"{what}; its range starts at {p.min:g}", f"{path}.min")
+    if p.kind == "fixed" and p.value < 0:
+        raise SpecError(f"{what}, got {p.value:g}", f"{path}.min" if p.min is not None else path)
+    if p.kind == "scenario":
+        for name, values in scenarios.items():
+            if values.get(p.name, 0.0) < 0:
+                raise SpecError(f"{what}, got {values[p.name]:g}", f"scenarios.{name}.{p.name}")
+
+
+def _corner_minimum(node, parameters: dict, scenarios: dict) -> float | None:
+    """The least value of a parameter expression over the corners of the uncertain box and the
+    scenarios (``None`` if it cannot be evaluated here)."""
+    import itertools
+
+    uncertain = [p for p in parameters.values() if p.kind == "uncertain" and p.name in ex.names(node)]
+    if len(uncertain) > 10:
+        return None
+    lowest = None
+    for scenario in list(scenarios.values()) or [{}]:
+        for corner in itertools.product(*[(p.min, p.max) for p in uncertain]):
+            values = dict(zip([p.name for p in uncertain], corner))
+
+            def leaf(name):
+                if name in values:
+                    return values[name]
+                if name in scenario:
+                    return scenario[name]
+                p = parameters[name]
+                if p.kind == "derived":
+                    return ex.evaluate(p.expr, ex.NUMPY, leaf)
+                return p.value if p.value is not None else p.nominal
+
+            try:
+                v = float(ex.evaluate(node, ex.NUMPY, leaf))
+            except (KeyError, TypeError, ValueError, ZeroDivisionError):
+                return None
+            lowest = v if lowest is None else min(lowest, v)
+    return lowest
+
+
 def _frequency_range(data: Any, path: str) -> FrequencyRange:
     if isinstance(data, list):
         if not data:
@@ -944,7 +1023,8 @@ def _frequency_range(data: Any, path: str) -> FrequencyRange:
     return FrequencyRange(lo, hi, ppd)
 
 
-SPEC_ITEM_KEYS = ("name", "label", "kind", "expr", "bound", "upper", "lower", "omega", "design_frequencies")
+SPEC_ITEM_KEYS = ("name", "label", "kind", "expr", "bound", "bound_db", "upper", "lower", "omega",
+                  "design_frequencies")
 
 
 def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict | None = None) -> list:
@@ -981,6 +1061,7 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
         _check_delays(node, blocks, tunables, f"{path}.expr")
         bounds = {}
         needed = ("bound",) if kind in ("upper", "lower") else ("upper", "lower")
+        item = _bound_from_db(item, kind, path)
         for key in ("bound", "upper", "lower"):
             if key in item and key not in needed:
                 raise SpecError(f"a {kind!r} spec takes {' and '.join(needed)}, not {key!r}", f"{path}.{key}")
@@ -988,6 +1069,7 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
             if key not in item:
                 raise SpecError(f"missing required key {key!r} for a {kind!r} spec", path)
             b = ex.parse(item[key], f"{path}.{key}")
+            _check_magnitude(item[key], b, f"{path}.{key}")
             refs = _transitive_names(b, blocks)
             bad = refs - {ex.S} - set(blocks)
             if bad:
@@ -1010,6 +1092,35 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
         items.append(SpecItem(name, str(item.get("label", "")), kind, str(item["expr"]), node, omega,
                               bounds.get("bound"), bounds.get("upper"), bounds.get("lower"), design))
     return items
+
+
+def _bound_from_db(item: Mapping, kind: str, path: str) -> Mapping:
+    """``bound_db: x`` as ``bound: 10**(x/20)`` (a constant magnitude given in dB)."""
+    if "bound_db" not in item:
+        return item
+    if kind not in ("upper", "lower"):
+        raise SpecError(f"a {kind!r} spec takes upper and lower (magnitudes), not 'bound_db'", f"{path}.bound_db")
+    if "bound" in item:
+        raise SpecError("give bound (a magnitude) or bound_db (dB), not both", f"{path}.bound_db")
+    value = _number(item["bound_db"], f"{path}.bound_db")
+    if not math.isfinite(value):
+        raise SpecError(f"expected a finite number of dB, got {value:g}", f"{path}.bound_db")
+    out = {k: v for k, v in item.items() if k != "bound_db"}
+    out["bound"] = repr(10.0 ** (value / 20.0))
+    return out
+
+
+def _check_magnitude(value: Any, node, path: str) -> None:
+    """Refuse a constant bound that is not a positive magnitude (``bound: -6`` meant as dB)."""
+    if ex.names(node):
+        return
+    c = ex.constant_value(value, path)
+    if c > 0:
+        return
+    hint = (f"; for a bound in dB write bound_db: {c:g} (|B| = {10.0 ** (c / 20.0):.4g})"
+            if path.endswith(".bound") else f"; a bound of x dB is the magnitude 10**(x/20) ({10.0 ** (c / 20.0):.4g} "
+            f"for {c:g} dB)")
+    raise SpecError(f"expected a magnitude > 0 (the spec compares |f| with |bound|), got {c:g}{hint}", path)
 
 
 def _transitive_names(node, blocks: dict) -> set:

@@ -229,7 +229,7 @@ def _legend(ax, loc: str) -> None:
 
 def _pade_note(spec: Spec) -> str:
     """The title's note on a delayed spec's step responses (a Padé model of the delay)."""
-    from qftopt.views.timedomain import STEP_PADE_ORDER
+    from qftopt.evaluate.response import STEP_PADE_ORDER
 
     return f" (delays: Padé order {STEP_PADE_ORDER})" if spec.delayed else ""
 

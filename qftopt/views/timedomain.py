@@ -21,16 +21,13 @@ import numpy as np
 
 from qftopt.spec import members as mem
 from qftopt.spec.members import Family
-from qftopt.evaluate.response import transfer_functions
+from qftopt.evaluate.response import STEP_PADE_ORDER, transfer_functions
 from qftopt.spec.format import Spec
 from qftopt.views.settings import ViewSettings, resolve
 
 SETTLE_FRACTION = 0.02
 """Fraction of the peak the disturbance error must stay below."""
 
-STEP_PADE_ORDER = 8
-"""Order of the Padé model of each delay in step responses (the figures say so); every
-frequency-domain view and the checker use the exact delay."""
 
 
 def tf_from_zpk(k: float, zeros: np.ndarray, poles: np.ndarray) -> control.TransferFunction:

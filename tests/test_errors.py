@@ -189,14 +189,20 @@ def _paper_with(tmp_path, extra: str):
     return str(path)
 
 
-def _exit_and_seconds(path):
-    import time
-
+def _exit(path):
     from qftopt.cli import main
 
-    t0 = time.perf_counter()
-    code = main(["check", path, "--design", "hand"])
-    return code, time.perf_counter() - t0
+    return main(["check", path, "--design", "hand"])
+
+
+class _CountingList(list):
+    """A list that counts how often it is walked (the loader's work, independent of the machine)."""
+
+    walks = 0
+
+    def __iter__(self):
+        _CountingList.walks += 1
+        return super().__iter__()
 
 
 def test_an_alias_bomb_is_refused_fast(tmp_path, capsys):
@@ -204,17 +210,34 @@ def test_an_alias_bomb_is_refused_fast(tmp_path, capsys):
     # aliases are shared objects, and every walk of the loader visits each object once.
     lines = ["bomb:", "  a0: &a0 [x, x, x, x, x, x, x, x, x]"]
     lines += [f"  a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 9)]
-    code, seconds = _exit_and_seconds(_paper_with(tmp_path, "\n".join(lines)))
+    code = _exit(_paper_with(tmp_path, "\n".join(lines)))
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "bomb" in err
-    assert seconds < 1.0  # measured 0.003 s in process; the expansion would take minutes
+    # the same structure in Python: the check walks each of the 9 shared lists once, not 9^9 times
+    from qftopt.spec.format import _check_unicode
+
+    level = _CountingList(["x"] * 9)
+    for _ in range(8):
+        level = _CountingList([level] * 9)
+    _CountingList.walks = 0
+    _check_unicode({"bomb": level}, "")
+    assert _CountingList.walks == 9
 
 
 def test_deep_nesting_is_refused_fast(tmp_path, capsys):
-    code, seconds = _exit_and_seconds(_paper_with(tmp_path, "deep: " + "[" * 5000 + "]" * 5000))
+    code = _exit(_paper_with(tmp_path, "deep: " + "[" * 5000 + "]" * 5000))
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
-    assert seconds < 1.0  # measured 0.07 s in process
+    # the check stops at the nesting limit: it walks MAX_NESTING lists of the 5000, not all
+    from qftopt.spec.format import MAX_NESTING, _check_unicode
+
+    deep = _CountingList()
+    for _ in range(5000):
+        deep = _CountingList([deep])
+    _CountingList.walks = 0
+    with pytest.raises(SpecError, match=f"nested deeper than {MAX_NESTING} levels"):
+        _check_unicode({"deep": deep}, "")
+    assert _CountingList.walks == MAX_NESTING
 
 
 def test_nesting_under_a_known_key_is_refused_with_its_path(tmp_path, capsys):

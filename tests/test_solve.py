@@ -37,10 +37,12 @@ def test_paper_optimum_is_verified_and_clearly_cheaper(paper_result):
     r = paper_result
     assert r.status == "verified" and r.verified and r.stable
     assert r.report.stability.nyquist_agrees
-    # The hand design has Kp = 20 V/m (paper, Sec. III-B). "Clearly cheaper": at least 15 %
-    # lower, i.e. Kp <= 17 V/m -- below even the paper's first iteration (17.3 V/m), which the
-    # checker rejects. Measured: 14.56 V/m.
-    assert r.design["Kp"] <= 17.0
+    # Measured 14.5588 V/m (qftopt solve specs/paper.yaml), 27 % below the hand design's
+    # 20 V/m (paper, Sec. III-B); bench/scan_global.py finds no design below 14.5588 V/m
+    # (docs/global_optimality.md), and its local solves from 6 regions end at 14.5588 V/m or at
+    # a worse local optimum (21.11 V/m). rel 1e-4 (0.0015 V/m) is Ipopt's convergence on the
+    # final samples, far from any other answer.
+    assert r.design["Kp"] == pytest.approx(14.5588, rel=1e-4)
     assert r.objective == pytest.approx(r.design["Kp"])
     for name, t in qftopt.load_spec(os.path.join(ROOT, "specs", "paper.yaml")).tunables.items():
         assert t.min <= r.design[name] <= t.max
@@ -86,8 +88,9 @@ def test_pi_law_alone_is_infeasible():
     r = qftopt.solve(os.path.join(ROOT, "specs", "paper_pi_only.yaml"))
     assert r.status == "infeasible" and not r.verified
     assert r.design["K_PL"] == 0.0  # fixed tunable kept
-    # Measured least violation 0.45 dB; the checker's worst margin on that design is its negative.
-    assert 0.1 < r.least_violation_db < 1.0
+    # Measured least violation 0.451 dB (docs/benchmarks.md, README); the checker's worst margin
+    # on that design is its negative. abs 0.005 dB: half the checker's tolerance of 0.01 dB.
+    assert r.least_violation_db == pytest.approx(0.451, abs=0.005)
     assert r.least_violation_db == pytest.approx(-r.report.worst_margin_db, abs=1e-9)
     assert r.binding and {b["spec"] for b in r.binding} <= {"robust_stability", "disturbance", "tracking_spread"}
     assert all("omega" in b and "member" in b for b in r.binding)

@@ -309,7 +309,7 @@ class Spec:
         Name → {tunable → value}, complete (fixed tunables filled in).
     check : CheckSettings
     solve : dict
-        Optimizer options (validated by :mod:`qftopt.solve`).
+        Optimizer options (validated by :func:`qftopt.synthesis.rounds.solve`).
     raw : dict
         The mapping as given.
     loop : dict

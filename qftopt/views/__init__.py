@@ -1,6 +1,6 @@
 """Views of a design: QFT bounds, the prefilter, step responses, figures and text.
 
-:mod:`~qftopt.views.settings.settings` (what the views share), :mod:`~qftopt.views.settings.bounds`,
-:mod:`~qftopt.views.settings.prefilter`, :mod:`~qftopt.views.settings.timedomain`, :mod:`~qftopt.views.settings.plot`,
-:mod:`~qftopt.views.settings.text`.
+:mod:`~qftopt.views.settings` (what the views share), :mod:`~qftopt.views.bounds`,
+:mod:`~qftopt.views.prefilter`, :mod:`~qftopt.views.timedomain`, :mod:`~qftopt.views.plot`,
+:mod:`~qftopt.views.text`.
 """

@@ -1,6 +1,6 @@
 # The seed paper's problem: QFT design of a PI controller with dynamic (high-pass filtered)
 # load-pressure feedback for a low-cost pneumatic positioning servo.
-# Model (5)-(10), specs (11)-(14) and Table I, read as in shared/paper/notes.md:
+# Model (5)-(10), specs (11)-(14) and Table I, read as in docs/paper.md:
 # V2o = 5.28e-4 - V1o, and the valve operating point moves P1o, P2o, Cf, Cp together.
 name: pneumatic-servo-pi-pressure-feedback
 description: >

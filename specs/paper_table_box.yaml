@@ -1,7 +1,7 @@
 # The seed paper's problem on the literal Table I box: eleven independent parameters.
 # Original header: QFT design of a PI controller with dynamic (high-pass filtered)
 # load-pressure feedback for a low-cost pneumatic positioning servo.
-# Model (5)-(10), specs (11)-(14) and Table I, read as in shared/paper/notes.md:
+# Model (5)-(10), specs (11)-(14) and Table I, read as in docs/paper.md:
 # V2o = 5.28e-4 - V1o, and the valve operating point moves P1o, P2o, Cf, Cp together.
 name: pneumatic-servo-table-i-box
 description: >

@@ -15,7 +15,7 @@ def margins(report):
 
 
 def test_hand_design_is_verified(paper_reports):
-    # Reference values (this checker's definition of the paper's specs, shared/paper/notes.md):
+    # Reference values (this checker's definition of the paper's specs, docs/paper.md):
     # (11) +0.34 dB, (14) about +0.38 dB, spread +0.06 dB. Our worst-case search finds a slightly worse (14) member inside the volume
     # range (+0.36 dB), so (14) is compared at 0.03 dB.
     r = paper_reports["hand"]
@@ -47,7 +47,7 @@ def test_hand_iteration1_fails_11_and_14(paper_reports):
 
 
 def test_worst_member_is_inside_the_volume_range(paper_spec):
-    # notes.md: the pneumatic stiffness is lowest at V1o = V2o, inside the range; the PI-only
+    # docs/paper.md: the pneumatic stiffness is lowest at V1o = V2o, inside the range; the PI-only
     # disturbance peak binds there, so vertices alone overstate the margin.
     pi = paper_spec.reference_designs["pi_only"]
     vertices_only = qftopt.check(paper_spec, pi, CheckSettings(random_members=0, worst_case_search=False))

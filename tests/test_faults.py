@@ -104,8 +104,8 @@ def test_cli_time_limit_exit_1(tmp_path):
 
 @pytest.mark.slow
 def test_table_box_is_infeasible_with_about_2_db():
-    # notes.md: on the literal Table I box (2048 vertices) no PI + pressure-feedback design meets
-    # (11) and (14) together; least violation about 2 dB.
+    # docs/paper.md: on the literal Table I box (every parameter independent) no design of the
+    # paper's structure exists; least violation 2.245 dB (qftopt solve specs/paper_table_box.yaml).
     r = qftopt.solve(os.path.join(ROOT, "specs", "paper_table_box.yaml"))
     assert r.status == "infeasible" and not r.verified
     assert 1.5 < r.least_violation_db < 3.0

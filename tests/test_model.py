@@ -16,7 +16,7 @@ def test_design_members_are_vertices_times_scenarios_plus_nominal(paper_spec):
 
 
 def test_nominal_velocity_constant(paper_spec):
-    # notes.md / derivation: lim s*G(s) = R*T*kv*Cf/(alpha*A*P) = 287*300*0.25e-3*13.6/(0.9*10.6e-4*3.7e5)
+    # docs/paper.md / derivation: lim s*G(s) = R*T*kv*Cf/(alpha*A*P) = 287*300*0.25e-3*13.6/(0.9*10.6e-4*3.7e5)
     expected = 287 * 300 * 0.25e-3 * 13.6 / (0.9 * 10.6e-4 * 3.7e5)
     assert expected == pytest.approx(0.829, abs=5e-4)
     nom = members.nominal(paper_spec)
@@ -26,7 +26,7 @@ def test_nominal_velocity_constant(paper_spec):
 
 
 def test_nominal_pneumatic_resonance(paper_spec):
-    # notes.md: the pneumatic spring gives wn ~ 45.6 rad/s, zeta ~ 0.40 (paper: peaking near 45 rad/s).
+    # docs/paper.md: the pneumatic spring gives wn = 45.58 rad/s, zeta = 0.402 (paper: peaking near 45 rad/s).
     # Derivation: M V1 V2 s^2 + b V1 V2 s + alpha*gamma*A^2*P*(V1+V2) = 0 with V1 = V2 = 2.64e-4.
     nom = members.nominal(paper_spec)
     tf = transfer_functions(paper_spec, nom, paper_spec.reference_designs["hand"], {"G2": ex.Name("G2")})["G2"]

@@ -4,7 +4,7 @@ Reference values and where they come from:
 - the paper (shared/paper/qft-pi-pressure-feedback-pneumatic.md): B(35), B(45) penetrated by
   the PI-only loop (Fig. 3 text); T_L 90 % rise time 0.7 s, T_U 2 % overshoot (text after (13));
   the PI-only disturbance response oscillates, the pressure loop removes it (Fig. 8 text);
-- shared/paper/notes.md: the paper's F (16) held fixed misses T_L by ≈ 0.5 dB near 3 rad/s
+- docs/paper.md: the paper's F (16) held fixed misses T_L by ≈ 0.5 dB near 3 rad/s
   for the nominal member with the hand loop;
 - closed forms: the M-circle on the Nichols chart; a first-order lag's 90 % rise time τ·ln 10;
   a second-order step's overshoot exp(−πζ/√(1−ζ²)).
@@ -209,7 +209,7 @@ def test_bounds_reject_a_spec_not_bilinear_in_the_controller(raw, hand):
 
 
 def test_paper_prefilter_misses_absolute_tracking_by_half_a_db_near_3_rad_s(paper_spec, hand):
-    # notes.md: "even the nominal member with the hand design misses T_L by ≈ 0.5 dB near 3 rad/s".
+    # docs/paper.md: the hand design with F (16) misses absolute tracking by 0.512 dB on the nominal member at 2.85 rad/s.
     data = pf.tracking_data(paper_spec, hand, family=mem.nominal(paper_spec))
     m = pf.tracking_margins(pf.reference_prefilter(paper_spec), data)
     assert m.min() == pytest.approx(-0.512, abs=0.01)  # measured −0.512 dB

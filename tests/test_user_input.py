@@ -77,7 +77,13 @@ def test_an_improper_controller_block_is_refused():
 def test_an_improper_controller_structure_asked_for_is_kept_with_a_note():
     # QFTbx's fopdt problem poses C = k(s + z1)(s + z2)/(s + p1) (specs/literature/fopdt.yaml)
     spec = qftopt.load_spec("specs/literature/fopdt.yaml")
-    assert any(n.startswith("controller[0] (C): improper as asked") for n in spec.notes)
+    assert "blocks.C: improper as asked (1 more zero than poles, from controller[0] (C))" in " ".join(spec.notes)
+    # a block built from a notch's numerator (a complex_pair zero, 2 zeros) is kept the same way
+    raw = _servo(C="K*N/(s/100 + 1)")
+    raw["controller"] = [{"name": "N", "structure": "complex_pair", "role": "zero"}]
+    raw.pop("reference_designs")
+    assert "blocks.C: improper as asked (1 more zero than poles, from controller[0] (N))" in \
+        " ".join(qftopt.load_spec(raw).notes)
 
 
 def test_a_negative_delay_is_named_at_its_parameter():

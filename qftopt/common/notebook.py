@@ -55,6 +55,9 @@ def result_html(result) -> str:
     """Status and message, the design, and the checker's table on it."""
     design = _table(["tunable", "value"], [[k, f"{v:.6g}"] for k, v in result.design.items()])
     message = f"<p>{escape(result.message)}</p>" if result.message else ""
+    box = getattr(result, "at_box_limits", None)
+    if box:  # the box, not the specs, decided these values
+        message += "<p>the box decides: " + escape(", ".join(f"{b['name']} at its {b['limit']}" for b in box)) + "</p>"
     return (f"<div><b>{escape(result.status)}</b>, objective {result.objective:.6g}, "
             f"{len(result.rounds)} rounds, {result.solve_seconds:.2f} s{message}{design}"
             f"{report_html(result.report)}</div>")

@@ -6,7 +6,8 @@ filtered controller that would be built; a loop with more zeros than poles means
 written wrong. A hand-written improper controller block and an improper loop are refused, as
 the ``pid`` structure without a derivative filter is (:mod:`qftopt.spec.structures`). A
 ``controller:`` entry that asks for more zeros than poles in so many words (the published
-problems of ``specs/literature/`` pose such controllers) is kept, with a note saying so.
+problems of ``specs/literature/`` pose such controllers, a ``complex_pair`` zero is a notch's
+numerator), or a block built from such entries, is kept, with a note saying so.
 
 The controller blocks are ``loop.C`` and every block that depends on tunables and on no
 plant parameter. The zeros and poles are counted in the exact zero/pole/gain form
@@ -73,8 +74,8 @@ def _excess(deg: tuple) -> str:
     return f"{n} more zero{'s' if n > 1 else ''} than poles"
 
 
-def _depends(spec, node) -> tuple:
-    """(tunables, parameters or measured blocks) an expression reaches through its blocks."""
+def _reached(spec, node) -> set:
+    """Every name an expression reaches through its blocks (and the blocks themselves)."""
     seen, todo = set(), list(ex.names(node))
     while todo:
         n = todo.pop()
@@ -82,6 +83,12 @@ def _depends(spec, node) -> tuple:
             seen.add(n)
             if n in spec.blocks:
                 todo.extend(ex.names(spec.blocks[n]))
+    return seen
+
+
+def _depends(spec, node) -> tuple:
+    """(tunables, parameters or measured blocks) an expression reaches through its blocks."""
+    seen = _reached(spec, node)
     return seen & set(spec.tunables), seen & (set(spec.parameters) | set(spec.measured))
 
 
@@ -115,10 +122,12 @@ def check_proper(spec) -> None:
         if deg is None or deg[0] <= deg[1]:
             continue
         name = path.split(".", 1)[1]
-        if name in structured:
-            spec.notes.append(f"controller[{structured[name]}] ({name}): improper as asked ({_excess(deg)}): its "
-                              "gain grows without bound with frequency; a built controller needs a filter pole "
-                              "beyond the loop's bandwidth")
+        built = sorted((_reached(spec, node) | {name}) & set(structured))  # the controller entries in it
+        if built:
+            entries = ", ".join(f"controller[{structured[b]}] ({b})" for b in built)
+            spec.notes.append(f"{path}: improper as asked ({_excess(deg)}, from {entries}): its gain grows "
+                              "without bound with frequency; a built controller needs a filter pole beyond the "
+                              "loop's bandwidth")
             continue
         raise SpecError(f"{what} is improper ({_excess(deg)}): its gain grows without bound with frequency, "
                         f"which no built controller does; add a filter pole, e.g. ({text})/(s/1000 + 1)", path,

@@ -1,13 +1,14 @@
 """QFT bounds B(ω) on the nominal outer loop in the Nichols plane.
 
-The controller ``Gc`` is shaped on the nominal loop ``L0 = Gc·Pe_nom`` with the equivalent
-plant ``Pe = G1·G2/(1 + L_I)`` (inner loop closed first, as the paper does). Every closed-loop
-function a spec constrains is first order in ``Gc``; with ``Gc = L0/Pe_nom`` it is a bilinear
-(Möbius) function of ``L0`` for each member ``m``::
+The controller ``C`` (``views.controller``) is shaped on the nominal loop ``L0 = C·Pe_nom``
+with the equivalent plant ``Pe = plant/(1 + inner_loop)`` (an inner loop, if the views name
+one, closed first). Every closed-loop function a spec constrains is first order in ``C``;
+with ``C = L0/Pe_nom`` it is a bilinear (Möbius) function of ``L0`` for each member ``m``::
 
     f_m(L0) = (a_m + b_m·L0) / (c_m + d_m·L0)
 
-For the paper, ``T = Gc·Pe/(1 + Gc·Pe)`` gives ``a = 0, b = Pe_m/Pe_nom, c = 1, d = b``, and
+For example ``T = C·Pe/(1 + C·Pe)`` gives ``a = 0, b = Pe_m/Pe_nom, c = 1, d = b``; in
+``specs/paper.yaml`` (``C = Gc``, plant ``G1·G2``, inner loop ``L_I``) the disturbance function
 ``TD = [Gd/(1+L_I)] / (1 + Gc·Pe)`` gives ``a = Gd/(1+L_I), b = 0, c = 1, d = Pe_m/Pe_nom``.
 The coefficients are not derived by hand here but measured: the spec expression is evaluated
 with ``Gc`` replaced by three values and the Möbius map through them is solved for (checked

@@ -154,7 +154,8 @@ def test_the_json_is_written_before_the_views(toolbox_partial, tmp_path, monkeyp
     text = capsys.readouterr()
     assert code == 2 and "views: the views failed" in text.err
     data = json.loads(out.read_text())
-    # the dense-mode optimum of toolbox-1: C_k = 1645.93 (docs/literature.md, qftopt.solve of the file); rel 1e-3: Ipopt's convergence
+    # the dense-mode optimum of toolbox-1: C_k = 1645.93 (docs/literature.md, qftopt.solve of the
+    # file); rel 1e-3: Ipopt's convergence
     assert data["status"] == "verified" and data["objective"] == pytest.approx(1645.93, rel=1e-3)
     assert "optimum (verified by the checker)" in text.out  # the text came first too
     assert data["at_box_limits"] == []

@@ -30,21 +30,26 @@ def _parse_sets(items: list[str]) -> dict:
 
 
 def _design_from_args(spec, args) -> tuple[str, dict]:
-    if args.design and args.set:
-        raise SpecError("give --design or --set, not both", "--design", file="<command line>")
+    """The design of ``--design NAME`` with the values of ``--set NAME=VALUE`` over it."""
+    base, name = {}, "--set"
     if args.design:
         if args.design not in spec.reference_designs:
             known = ", ".join(spec.reference_designs) or "none"
             raise SpecError(f"unknown design {args.design!r}; reference designs: {known}",
                             "reference_designs", file=spec.file)
-        return args.design, spec.reference_designs[args.design]
+        base, name = dict(spec.reference_designs[args.design]), args.design
+        if not args.set:
+            return name, spec.reference_designs[args.design]
     if args.set:
-        values = _parse_sets(args.set)
+        values = {**base, **_parse_sets(args.set)}
+        if args.design:
+            name = f"{args.design} with " + ", ".join(args.set)
         try:
-            return "--set", spec.validate_design(values, "--set")
+            return name, spec.validate_design(values, "--set")
         except SpecError as err:
             raise err.with_file("<command line>") from None
-    raise SpecError("give a design: --design NAME or --set NAME=VALUE ...", "--design", file="<command line>")
+    raise SpecError("give a design: --design NAME, --set NAME=VALUE ..., or both (--set over the named design)",
+                    "--design", file="<command line>")
 
 
 def _cmd_check(args) -> int:
@@ -67,20 +72,27 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_solve(args) -> int:
+    import qftopt
     from qftopt.common.output import write_json
-    from qftopt.synthesis.rounds import solve
     from qftopt.spec.format import load_spec
     from qftopt.views.text import format_round, format_solve
 
     spec = load_spec(args.spec)
     _check_output_paths(args, spec)
+    if args.plots or args.report:  # the Nichols views need a controller and a plant: say so before the solve
+        from qftopt.views.settings import require_loop, resolve
+
+        require_loop(spec, resolve(spec))
     progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
-    result = solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds, progress=progress,
-                   mode=args.mode, reference_starts=False if args.no_reference_starts else None)
-    print(format_solve(spec, result))
+    result = qftopt.solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds,
+                          progress=progress, mode=args.mode,
+                          reference_starts=False if args.no_reference_starts else None)
+    print(format_solve(spec, result), flush=True)
     data = result.to_dict()
     if spec.notes:
         data["notes"] = list(spec.notes)
+    if args.json:  # the result first: nothing after this can lose it
+        write_json(args.json, data, protect=[args.spec])
     if args.plots or args.report or args.json:
         from qftopt.report import analyze_all, make_plots, write_report
 
@@ -104,6 +116,8 @@ def _cmd_solve(args) -> int:
                 data["prefilter"]["worst_margin_db"] = checked.worst_margin_db
         if analyses[name].get("time") is not None:
             data["time_domain"] = analyses[name]["time"]
+        if args.json and ("prefilter" in data or "time_domain" in data):
+            write_json(args.json, data, protect=[args.spec])
         if args.plots or args.report:  # every figure drawn once (files and page), with the simulations
             from qftopt.report import render_outputs
 
@@ -119,8 +133,6 @@ def _cmd_solve(args) -> int:
                                 simulation=out["simulation"], figures=out["figures"],
                                 simulation_images=out["simulation_images"])
             print(f"wrote {page}")
-    if args.json:
-        write_json(args.json, data, protect=[args.spec])
     met = result.verified or result.status == "met_at_design_frequencies"
     return EXIT_VERIFIED if met else EXIT_NOT_VERIFIED
 
@@ -144,7 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="judge one design against every spec and member")
     p.add_argument("spec", help="the spec (YAML file)")
     p.add_argument("--design", help="a reference design named in the spec")
-    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a tunable value (repeat)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="a tunable value (repeat); with --design, over that design's values")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON")
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("solve", help="find the minimum-objective design and verify it")

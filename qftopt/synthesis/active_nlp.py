@@ -265,6 +265,8 @@ class ActiveNLP:
         if self.least_violation and cold and local:
             z0[-1] = 0.0
             z0[-1] = max(float(np.max(np.asarray(self.g_at(z0, [])).ravel(), initial=0.0)), t_floor)
+            if np.isfinite(t_floor):  # a feasibility solve: never worse than its start
+                ubz[-1] = [z0[-1] + 1.0]
         args = {}
         if warm is not None:
             lam = warm["lam_g"]

@@ -79,6 +79,8 @@ POLISH_RTOL = 1e-6
 """A re-solve of an accepted design that lowers the objective by more than this (relative)
 goes on with the rounds."""
 
+FEASIBILITY_FIRST = False
+
 PHASE1_DB = 0.1
 """Margin (dB) by which a start's feasibility solve meets every sample before minimizing."""
 
@@ -717,7 +719,7 @@ class _Solver:
             # least-violation problem it only grows the NLP (measured on the Table I box: 18.6 s
             # with sharing, 11.7 s without, same least violation).
             x, info = self.local_solve(x0, least_violation, None if least_violation else shared,
-                                       feasibility_first=True)
+                                       feasibility_first=FEASIBILITY_FIRST)
             out.append((x, info))
         key = (lambda r: r[1]["t"]) if least_violation else (
             lambda r: (not r[1]["feasible"], r[1]["objective"] if r[1]["feasible"] else -r[1]["worst_sample_margin_db"]))
@@ -941,6 +943,8 @@ class _Run:
             if _goal_margin(report, self.opts.mode) >= -NEAR_MISS_TOLERANCES * report.tolerance_db:
                 settings, final = self.spec.check, True  # a near miss: the re-solve is judged by the verdict
             x_new, info = self.solver.local_solve(x, False)
+            if not info["feasible"]:  # Ipopt lost its way from outside the new samples: feasibility first
+                x_new, info = self.solver.local_solve(x, False, feasibility_first=True)
             if not info["feasible"]:
                 x_new, info = self._best(False, x)
                 if x_new is None:

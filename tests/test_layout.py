@@ -23,11 +23,12 @@ ALLOWED = {
     "spec": BASE | {"expressions"},
     "evaluate": BASE | {"expressions", "spec"},
     "verify": BASE | {"expressions", "spec", "evaluate"},
+    "certify": BASE | {"expressions", "spec", "evaluate", "verify"},
     "synthesis": BASE | {"expressions", "spec", "evaluate", "verify"},
     "views": BASE | {"expressions", "spec", "evaluate", "verify"},
     "simulate": BASE | {"expressions", "spec", "evaluate", "verify", "views", "models"},
     "report": BASE | {"expressions", "spec", "evaluate", "verify", "views", "models", "simulate"},
-    "cli": BASE | {"expressions", "spec", "evaluate", "verify", "synthesis", "views", "models",
+    "cli": BASE | {"expressions", "spec", "evaluate", "verify", "certify", "synthesis", "views", "models",
                    "simulate", "report", "api"},
 }
 
@@ -80,7 +81,7 @@ def test_stages_import_only_earlier_stages():
 
 def test_the_checker_imports_no_casadi_and_nothing_of_what_it_judges():
     for path, stage in _modules():
-        if stage in ("verify", "evaluate", "spec", "expressions", "common"):
+        if stage in ("verify", "evaluate", "spec", "expressions", "common", "certify"):
             roots = {name.split(".")[0] for name in _imports(path)}
             assert "casadi" not in roots, path
     code = ("import sys, qftopt, qftopt.verify.check, qftopt.verify.margins, qftopt.verify.stability\n"

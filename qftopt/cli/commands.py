@@ -56,12 +56,19 @@ def _cmd_check(args) -> int:
     _check_output_paths(args, spec)
     name, design = _design_from_args(spec, args)
     report = check(spec, design)
+    if args.certify:
+        from qftopt.certify.run import certify_report
+
+        certify_report(spec, design, report, args)
     if args.json:
         data = report.to_dict()
         if spec.notes:  # ranges cut to measured data, frequencies moved: what the text's note lines say
             data["notes"] = list(spec.notes)
         write_json(args.json, data, protect=[args.spec])
     print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))
+    if report.certificate is not None:
+        print("\n".join(report.certificate.lines()))
+        return EXIT_VERIFIED if report.certificate.status == "certified" else EXIT_NOT_VERIFIED
     return EXIT_VERIFIED if report.verified else EXIT_NOT_VERIFIED
 
 
@@ -145,6 +152,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--design", help="a reference design named in the spec")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a tunable value (repeat)")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON")
+    p.add_argument("--certify", action="store_true",
+                   help="also prove the specs and stability over the whole box and frequency range (exit 0 only if certified)")
+    p.add_argument("--executor", metavar="WHERE", help="certification boxes: local (default), local:N, serial, dask://HOST:PORT")
+    p.add_argument("--max-boxes", type=int, default=None, help="certification budget in boxes")
+    p.add_argument("--max-seconds", type=float, default=None, help="certification budget in seconds")
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("solve", help="find the minimum-objective design and verify it")
     p.add_argument("spec", help="the spec (YAML file)")

@@ -24,7 +24,7 @@ from qftopt.errors import SpecError
 TOP_KEYS = (
     "name", "description", "source", "parameters", "scenarios", "nominal_scenario", "sampling",
     "blocks", "tunables", "specs", "objective", "reference_designs", "check", "solve",
-    "views", "simulation", "controller", "loop",
+    "views", "simulation", "controller", "loop", "certify",
 )
 REQUIRED_TOP = ("parameters", "blocks", "tunables", "specs", "objective")
 
@@ -261,6 +261,58 @@ class CheckSettings:
 
 
 @dataclass(frozen=True)
+class CertifySettings:
+    """Settings of the certifier (:mod:`qftopt.certify`).
+
+    Attributes
+    ----------
+    max_seconds : float
+        Stop (undecided) after this long; checked between batches, so a run that this limit
+        ends may end at another box on another machine.
+    max_boxes : int
+        Stop (undecided) after this many boxes: the deterministic budget.
+    executor : str
+        ``local`` (processes on this machine), ``local:N``, ``serial``, or ``dask://HOST:PORT``.
+    gap_db : float
+        Refine a spec until its proven bound is within this of its worst evaluated margin, dB.
+    """
+
+    max_seconds: float = 300.0
+    max_boxes: int = 2_000_000
+    executor: str = "local"
+    gap_db: float = 0.02
+
+
+def _certify_settings(data: Any) -> CertifySettings:
+    if data is None:
+        return CertifySettings()
+    path = "certify"
+    _keys(data, path, ("max_seconds", "max_boxes", "executor", "gap_db"))
+    out: dict = {}
+    if "max_seconds" in data:
+        v = _number(data["max_seconds"], f"{path}.max_seconds")
+        if not v > 0:
+            raise SpecError(f"expected a time > 0 s, got {v:g}", f"{path}.max_seconds")
+        out["max_seconds"] = v
+    if "max_boxes" in data:
+        v = _number(data["max_boxes"], f"{path}.max_boxes")
+        if v != int(v) or v < 1:
+            raise SpecError(f"expected a whole number ≥ 1, got {v:g}", f"{path}.max_boxes")
+        out["max_boxes"] = int(v)
+    if "gap_db" in data:
+        v = _number(data["gap_db"], f"{path}.gap_db")
+        if not 0 < v <= 10:
+            raise SpecError(f"expected a gap in (0, 10] dB, got {v:g}", f"{path}.gap_db")
+        out["gap_db"] = v
+    if "executor" in data:
+        v = data["executor"]
+        if not isinstance(v, str) or not (v in ("local", "serial") or v.startswith(("local:", "dask://"))):
+            raise SpecError(f"expected local, local:N, serial or dask://HOST:PORT, got {v!r}", f"{path}.executor")
+        out["executor"] = v
+    return CertifySettings(**out)
+
+
+@dataclass(frozen=True)
 class Sampling:
     """How design members are drawn from the family.
 
@@ -324,6 +376,8 @@ class Spec:
     notes : list of str
         What the user should know that is not an error (ranges cut to the measured range,
         design frequencies moved to measured ones, members measured at other frequencies).
+    certify : CertifySettings
+        Settings of the certifier (``certify:``).
     """
 
     name: str
@@ -349,6 +403,7 @@ class Spec:
     measured: dict = field(default_factory=dict)
     measured_labels: tuple = ()
     notes: list = field(default_factory=list)
+    certify: CertifySettings = field(default_factory=CertifySettings)
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import spec_repr
@@ -619,6 +674,7 @@ def _build(data: Mapping, file: str) -> Spec:
         measured=measured,
         measured_labels=labels,
         notes=notes,
+        certify=_certify_settings(data.get("certify")),
     )
     refs = data.get("reference_designs") or {}
     if not isinstance(refs, Mapping):

@@ -146,6 +146,9 @@ class CheckReport:
     margins : MarginResult or None
         Worst gain and phase margins of the loop ``L`` over the members (``None`` without a
         ``loop`` description).
+    certificate : object or None
+        The certifier's answer (:class:`qftopt.certify.Certificate`) when asked for
+        (``qftopt.check(..., certify=True)``).
     """
 
     design: dict
@@ -160,6 +163,7 @@ class CheckReport:
     design_frequency_verdict: bool = True
     design_frequency_mode: bool = False
     margins: MarginResult | None = None
+    certificate: Any = None
 
     @property
     def worst_margin_db(self) -> float:
@@ -213,7 +217,14 @@ class CheckReport:
 
     def to_dict(self) -> dict:
         """The report as plain data (the JSON of ``qftopt check``)."""
-        out = asdict(self)
+        cert, self.certificate = self.certificate, None
+        try:
+            out = asdict(self)
+        finally:
+            self.certificate = cert
+        out.pop("certificate")
+        if cert is not None:
+            out["certificate"] = cert.to_dict()
         out["worst_margin_db"] = self.worst_margin_db
         out["design_frequency_margin_db"] = self.design_frequency_margin_db
         out["verdict_summary"] = self.verdict_summary

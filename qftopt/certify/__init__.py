@@ -1,0 +1,14 @@
+"""The certifier: a proof over the continuous parameter box and frequency range, or a counterexample.
+
+A third opinion beside the optimizer and the sampled checker, sharing only the spec loader and
+the expression parser: :func:`certify` bounds every spec's worst margin from below by branch
+and bound with interval enclosures (:mod:`~qftopt.certify.intervals`,
+:mod:`~qftopt.certify.jets`, :mod:`~qftopt.certify.enclose`, :mod:`~qftopt.certify.branch`),
+proves robust stability by zero exclusion (:mod:`~qftopt.certify.stability`) on exact
+characteristic polynomials (:mod:`~qftopt.certify.polynomial`), and runs the boxes through an
+executor (:mod:`~qftopt.certify.executor`). See ``docs/certification.md``.
+"""
+
+from qftopt.certify.run import Certificate, certify
+
+__all__ = ["Certificate", "certify"]

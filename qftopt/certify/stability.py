@@ -1,0 +1,278 @@
+"""Robust stability of a whole parameter box by zero exclusion on the imaginary axis.
+
+The closed loop ``f = N/D`` (:mod:`qftopt.certify.polynomial`) has the characteristic
+polynomial ``D(s, θ) = Σ a_k(θ) s^k`` with real coefficients, continuous in ``θ``. If
+
+1. the leading coefficient ``a_n(θ)`` keeps one strict sign on the box (the degree never drops,
+   so the ``n`` roots move continuously and none comes from infinity),
+2. one member is stable (exact Routh–Hurwitz test at the nominal member, in rational
+   arithmetic), and
+3. ``D(jω, θ) ≠ 0`` for every ``θ`` in the box and every ``ω ≥ 0``,
+
+then every member is stable: a root can only reach the right half-plane by crossing the
+imaginary axis (the boundary crossing theorem, R. A. Frazer and W. J. Duncan, "On the criteria
+for the stability of small motions", Proc. R. Soc. A 124, 1929; as the zero exclusion
+condition, B. R. Barmish, *New Tools for Robustness of Linear Systems*, Macmillan, 1994,
+ch. 7). Roots come in conjugate pairs, so ``ω ≥ 0`` suffices, and every root has
+``|s| < R = 2·max_k |a_{n−k}/a_n|^{1/k}`` (Fujiwara's bound, 1916), so ``ω ≤ R`` does too.
+
+Condition 3 is proved by branch and bound over boxes ``θ × [ω_lo, ω_hi]``: a box is done when
+the interval enclosure of ``Re D`` or of ``Im D`` (the plain value intersected with the
+mean-value form) excludes 0. At the centre of every box still open the roots of ``D`` are
+computed: one in the right half-plane is a counterexample, an unstable member.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from qftopt.expressions import expr as ex
+from qftopt.certify.branch import CHUNK, split
+from qftopt.certify.enclose import Scope, _tighten
+from qftopt.certify.intervals import Interval
+from qftopt.certify.jets import JETS
+from qftopt.certify.polynomial import Form, routh_stable
+
+LOW_CELL = 1e-6
+"""The lowest frequency cell is ``[0, LOW_CELL·R]``; log-spaced cells follow up to ``R``."""
+
+CELLS_PER_DECADE = 4
+
+COEFFICIENT_SPLITS = 2
+"""Each parameter is cut into this many parts to bound the coefficients (2^k boxes)."""
+
+
+@dataclass
+class ZeroTarget:
+    """``D(jω, θ)`` of one closed loop on one scenario's box.
+
+    Attributes
+    ----------
+    scope : Scope
+    form : Form
+    """
+
+    scope: Scope
+    form: Form
+
+    @property
+    def dims(self) -> int:
+        """Box coordinates: the uncertain parameters, then ω."""
+        return len(self.scope.uncertain) + 1
+
+    def coefficients(self, theta: np.ndarray) -> np.ndarray:
+        """``a_0 … a_n`` at points ``theta`` (shape ``(k, n)``), floats, shape ``(n, deg + 1)``."""
+        names = self.scope.uncertain
+        consts = {k: 0.5 * (lo + hi) for k, (lo, hi) in self.form.constants.items()}
+        n = theta.shape[1]
+        scope = self.scope
+        scen = scope.spec.scenarios.get(scope.scenario, {})
+
+        def leaf(name):
+            if name in consts:
+                return consts[name]
+            if name in names:
+                return theta[names.index(name)]
+            return float(scope.design.get(name, scen.get(name, scope.spec.parameters[name].value)))
+
+        cols = [np.broadcast_to(np.asarray(ex.evaluate(c, ex.NUMPY, leaf), dtype=float), (n,)) for c in self.form.den]
+        return np.stack(cols, axis=1)
+
+    def max_real_root(self, theta: np.ndarray) -> tuple:
+        """The rightmost root of ``D`` at points ``theta``: real parts and imaginary parts."""
+        a = self.coefficients(theta)
+        deg = a.shape[1] - 1
+        if deg == 0:
+            return np.full(a.shape[0], -np.inf), np.zeros(a.shape[0])
+        comp = np.zeros((a.shape[0], deg, deg))
+        comp[:, 0, :] = -a[:, -2::-1] / a[:, -1:]
+        comp[:, np.arange(1, deg), np.arange(deg - 1)] = 1.0
+        with np.errstate(all="ignore"):
+            roots = np.linalg.eigvals(comp)
+        i = np.argmax(roots.real, axis=1)
+        r = roots[np.arange(len(i)), i]
+        return r.real, np.abs(r.imag)
+
+    def exclude(self, lo: np.ndarray, hi: np.ndarray) -> dict:
+        """Zero exclusion on ``n`` boxes (rows of ``lo``, ``hi``, shape ``(n, dims)``).
+
+        Returns
+        -------
+        dict
+            ``excluded`` (n,): ``D ≠ 0`` proved on the box; ``smear`` (n, dims); ``pole_real``,
+            ``pole_imag`` (n,): the rightmost root at the box's centre; ``centre`` (n, dims).
+        """
+        lo_t, hi_t = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
+        k, d = self.dims - 1, self.dims
+        with np.errstate(all="ignore"):
+            leaf = self.scope.leaf(lo_t[:k], hi_t[:k], lo_t[-1], hi_t[-1], d, 0, d - 1, self.form.constants)
+            j = ex.evaluate(self.form.denominator, JETS, leaf)
+            mid = 0.5 * lo_t + 0.5 * hi_t
+            mleaf = self.scope.leaf(mid[:k], mid[:k], mid[-1], mid[-1], 0, None, None, self.form.constants)
+            m = ex.evaluate(self.form.denominator, JETS, mleaf)
+            coords = [(lo_t[:k], hi_t[:k], mid[:k], i) for i in range(k)]
+            j = _tighten(j, m, coords, (lo_t[-1], hi_t[-1], mid[-1], d - 1))
+            excluded = j.v.excludes_zero()
+            g = np.maximum(np.maximum(np.abs(j.g.re.lo), np.abs(j.g.re.hi)),
+                           np.maximum(np.abs(j.g.im.lo), np.abs(j.g.im.hi)))
+            smear = (g * (hi_t - lo_t)).T
+        pr, pi = self.max_real_root(mid[:k])
+        return {"excluded": np.broadcast_to(excluded, (lo.shape[0],)).copy(), "smear": smear.copy(),
+                "pole_real": pr, "pole_imag": pi, "centre": mid.T.copy()}
+
+    def coefficient_bounds(self) -> tuple:
+        """Enclosures of every coefficient over the box (cut :data:`COEFFICIENT_SPLITS` ways per
+        parameter): ``(lo, hi)`` of shape ``(boxes, deg + 1)``."""
+        blo, bhi = self.scope.box()
+        k = len(blo)
+        edges = [np.linspace(blo[i], bhi[i], COEFFICIENT_SPLITS + 1) for i in range(k)]
+        idx = np.array(np.meshgrid(*[np.arange(COEFFICIENT_SPLITS)] * k, indexing="ij")).reshape(k, -1) if k else \
+            np.zeros((0, 1), int)
+        lo = np.array([edges[i][idx[i]] for i in range(k)]).reshape(k, -1)
+        hi = np.array([edges[i][idx[i] + 1] for i in range(k)]).reshape(k, -1)
+        n = lo.shape[1]
+        zero = np.zeros(n)
+        with np.errstate(all="ignore"):
+            leaf = self.scope.leaf(lo, hi, zero, zero, k, 0, None, self.form.constants)
+            mid = 0.5 * lo + 0.5 * hi
+            mleaf = self.scope.leaf(mid, mid, zero, zero, 0, None, None, self.form.constants)
+            out_lo, out_hi = [], []
+            for c in self.form.den:
+                j = ex.evaluate(c, JETS, leaf)
+                if j.g is not None:
+                    j = _tighten(j, ex.evaluate(c, JETS, mleaf), [(lo, hi, mid, i) for i in range(k)],
+                                 (zero, zero, zero, 0)) if k else j
+                out_lo.append(np.broadcast_to(j.v.re.lo, (n,)))
+                out_hi.append(np.broadcast_to(j.v.re.hi, (n,)))
+        return np.stack(out_lo, axis=1), np.stack(out_hi, axis=1)
+
+
+def exclude_task(target: ZeroTarget, lo, hi):
+    """One task: :meth:`ZeroTarget.exclude` (module level, for worker processes)."""
+    return target.exclude(lo, hi)
+
+
+@dataclass
+class StabilitySearch:
+    """Zero exclusion for one closed loop on one scenario.
+
+    Attributes
+    ----------
+    target : ZeroTarget
+    status : str
+        ``"open"`` while running, then ``"certified"``, ``"counterexample"`` or ``"undecided"``.
+    reason : str
+    """
+
+    target: ZeroTarget
+    batch: int = 512
+    status: str = "open"
+    reason: str = ""
+    boxes: int = 0
+    counterexample: dict | None = None
+    radius: float = float("nan")
+    _queue: tuple | None = None
+    _pending: list = field(default_factory=list)
+
+    def __post_init__(self):
+        t = self.target
+        lo, hi = t.coefficient_bounds()
+        lead_lo, lead_hi = lo[:, -1], hi[:, -1]
+        if not (np.all(lead_lo > 0) or np.all(lead_hi < 0)):
+            self.status, self.reason = "undecided", "the leading coefficient of the characteristic polynomial " \
+                "may vanish in the box (the degree could drop)"
+            return
+        blo, bhi = t.scope.box()
+        nominal = {n: t.scope.spec.parameters[n].nominal for n in t.scope.uncertain}
+        stable = self._routh(nominal)
+        if stable is not True:
+            theta = np.array([[nominal[n]] for n in t.scope.uncertain]).reshape(len(blo), 1)
+            pr, pi = t.max_real_root(theta)
+            if stable is False:
+                self._found(theta[:, 0], float(pr[0]), float(pi[0]))
+            else:
+                self.status, self.reason = "undecided", "the Routh test at the nominal member is inconclusive"
+            return
+        inf_lead = np.min(np.minimum(np.abs(lead_lo), np.abs(lead_hi)))
+        mags = np.max(np.maximum(np.abs(lo), np.abs(hi)), axis=0)
+        deg = lo.shape[1] - 1
+        ratios = [(mags[deg - j] / inf_lead) ** (1.0 / j) for j in range(1, deg + 1)]
+        self.radius = float(2.0 * max(ratios) * (1 + 1e-12)) if deg else 0.0
+        if deg == 0:
+            self.status = "certified"
+            return
+        r = self.radius
+        n = max(1, math.ceil(-math.log10(LOW_CELL) * CELLS_PER_DECADE))
+        edges = np.r_[0.0, np.geomspace(LOW_CELL * r, r, n + 1)]
+        m = len(edges) - 1
+        qlo, qhi = np.repeat(np.r_[blo, 0.0][None], m, 0), np.repeat(np.r_[bhi, 0.0][None], m, 0)
+        qlo[:, -1], qhi[:, -1] = edges[:-1], edges[1:]
+        self._queue = (qlo, qhi, None)
+        self._full = np.r_[bhi - blo, r]
+
+    def _routh(self, point: dict):
+        import sympy as sp
+
+        from qftopt.certify.polynomial import _rational
+
+        subs = {sp.Symbol(n): _rational(v) for n, v in point.items()}
+        return routh_stable([sp.sympify(c).subs(subs) for c in self.target.form.exact_den])
+
+    def _found(self, theta, pole_real: float, pole_imag: float) -> None:
+        self.status = "counterexample"
+        self.counterexample = {"theta": [float(x) for x in theta], "pole_real": pole_real, "omega": pole_imag}
+
+    @property
+    def done(self) -> bool:
+        """Decided one way or the other."""
+        return self.status != "open"
+
+    def tasks(self) -> list:
+        """The next round's tasks."""
+        if self.done:
+            return []
+        qlo, qhi, smear = self._queue
+        if smear is None:  # the first round: the initial cells themselves
+            lo, hi = qlo, qhi
+            self._queue = (qlo[:0], qhi[:0], np.zeros((0, qlo.shape[1])))
+        else:
+            take = min(self.batch, len(qlo))
+            lo, hi = split(qlo[:take], qhi[:take], smear[:take], self._full, (1.0, 10.0))
+            self._queue = (qlo[take:], qhi[take:], smear[take:])
+        self._pending = [(lo[i:i + CHUNK], hi[i:i + CHUNK]) for i in range(0, len(lo), CHUNK)]
+        return [(exclude_task, (self.target, a, b)) for a, b in self._pending]
+
+    def absorb(self, results: list) -> None:
+        """Take the last round's results (in task order)."""
+        qlo, qhi, qs = self._queue
+        add_lo, add_hi, add_s = [qlo], [qhi], [qs]
+        worst = None
+        for (lo, hi), r in zip(self._pending, results):
+            self.boxes += len(lo)
+            keep = ~r["excluded"]
+            add_lo.append(lo[keep])
+            add_hi.append(hi[keep])
+            add_s.append(r["smear"][keep])
+            j = int(np.argmax(r["pole_real"]))
+            if r["pole_real"][j] > 0 and (worst is None or r["pole_real"][j] > worst[1]):
+                worst = (r["centre"][j, :-1], float(r["pole_real"][j]), float(r["pole_imag"][j]))
+        self._pending = []
+        self._queue = (np.concatenate(add_lo), np.concatenate(add_hi), np.concatenate(add_s))
+        if worst is not None:
+            self._found(*worst)
+        elif not len(self._queue[0]):
+            self.status = "certified"
+
+    def left(self) -> dict:
+        """Boxes still open, their parameter-volume fraction and frequency span."""
+        if self._queue is None or not len(self._queue[0]):
+            return {"boxes": 0, "volume_fraction": 0.0, "omega": None}
+        qlo, qhi, _ = self._queue
+        full = self._full[:-1]
+        w = (qhi[:, :-1] - qlo[:, :-1]) / np.where(full > 0, full, 1.0)
+        frac = float(np.sum(np.prod(np.where(full > 0, w, 1.0), axis=1) * (qhi[:, -1] - qlo[:, -1]) / self._full[-1]))
+        return {"boxes": int(len(qlo)), "volume_fraction": frac,
+                "omega": [float(np.min(qlo[:, -1])), float(np.max(qhi[:, -1]))]}

@@ -321,10 +321,10 @@ def _margin_counterexample(spec, design, item, m: MarginSearch) -> dict:
         members.append((scope.scenario, params))
     fam0 = members[0]
     if item.kind == "spread":
-        bnd = db(frequency_response(spec, _member(spec, fam0[0], point[:k])[0], design, {"u": item.upper, "l": item.lower}, w))
-        margin = float(bnd["u"][0, 0] - bnd["l"][0, 0]) - (resp[0] - resp[1])
+        bnd = frequency_response(spec, fam, design, {"u": item.upper, "l": item.lower}, w)
+        margin = float(db(bnd["u"])[0, 0] - db(bnd["l"])[0, 0]) - (resp[0] - resp[1])
     else:
-        b = float(db(frequency_response(spec, _member(spec, fam0[0], point[:k])[0], design, {"b": item.bound}, w))["b"][0, 0])
+        b = float(db(frequency_response(spec, fam, design, {"b": item.bound}, w)["b"])[0, 0])
         margin = b - resp[0] if item.kind == "upper" else resp[0] - b
     out = {"spec": item.name, "parameters": fam0[1], "scenario": fam0[0], "omega": float(w[0]),
            "margin_db": margin, "pole_real": None}

@@ -53,7 +53,9 @@ def split(lo: np.ndarray, hi: np.ndarray, smear: np.ndarray, full: np.ndarray, f
     if full_omega is not None and full_omega[0] > 0:
         # a rectangle around D(jω) holds 0 once D turns by about 90° inside the cell: split
         # the frequency first, down to OMEGA_CELL decades
-        rel[:, -1] = np.where(np.log10(hi[:, -1] / lo[:, -1]) > OMEGA_CELL, np.inf, rel[:, -1])
+        with np.errstate(divide="ignore", invalid="ignore"):  # a cell from ω = 0 counts as wide
+            decades = np.log10(hi[:, -1] / lo[:, -1])
+        rel[:, -1] = np.where(~(decades <= OMEGA_CELL), np.inf, rel[:, -1])
     finite = np.all(np.isfinite(smear), axis=1) & np.any(smear > 0, axis=1)
     score = np.where(finite[:, None], np.where(width > 0, smear, -1.0), rel)
     dim = np.argmax(score, axis=1)

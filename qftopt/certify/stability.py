@@ -41,8 +41,6 @@ LOW_CELL = 1e-6
 
 CELLS_PER_DECADE = 4
 
-COEFFICIENT_SPLITS = 2
-"""Each parameter is cut into this many parts to bound the coefficients (2^k boxes)."""
 
 
 @dataclass
@@ -123,17 +121,36 @@ class ZeroTarget:
         return {"excluded": np.broadcast_to(excluded, (lo.shape[0],)).copy(), "smear": smear.copy(),
                 "pole_real": pr, "pole_imag": pi, "centre": mid.T.copy()}
 
-    def coefficient_bounds(self) -> tuple:
-        """Enclosures of every coefficient over the box (cut :data:`COEFFICIENT_SPLITS` ways per
-        parameter): ``(lo, hi)`` of shape ``(boxes, deg + 1)``."""
+    def coefficient_bounds(self, max_boxes: int = 4096) -> tuple:
+        """Enclosures of every coefficient over the box, on sub-boxes: halved (the widest
+        coordinate first) where the leading coefficient's enclosure holds 0, up to
+        ``max_boxes``. Returns ``(lo, hi)`` of shape ``(boxes, deg + 1)``; they cover the box."""
         blo, bhi = self.scope.box()
         k = len(blo)
-        edges = [np.linspace(blo[i], bhi[i], COEFFICIENT_SPLITS + 1) for i in range(k)]
-        idx = np.array(np.meshgrid(*[np.arange(COEFFICIENT_SPLITS)] * k, indexing="ij")).reshape(k, -1) if k else \
-            np.zeros((0, 1), int)
-        lo = np.array([edges[i][idx[i]] for i in range(k)]).reshape(k, -1)
-        hi = np.array([edges[i][idx[i] + 1] for i in range(k)]).reshape(k, -1)
-        n = lo.shape[1]
+        todo = (blo[:, None].copy(), bhi[:, None].copy())
+        done_lo, done_hi = [], []
+        while True:
+            lo, hi = self._coefficients_on(*todo)
+            bad = ~((lo[:, -1] > 0) | (hi[:, -1] < 0))
+            count = sum(len(x) for x in done_lo) + len(lo)
+            if not np.any(bad) or k == 0 or count + np.sum(bad) > max_boxes:
+                done_lo.append(lo)
+                done_hi.append(hi)
+                break
+            done_lo.append(lo[~bad])
+            done_hi.append(hi[~bad])
+            tlo, thi = todo[0][:, bad], todo[1][:, bad]
+            dim = np.argmax((thi - tlo) / np.where(bhi > blo, bhi - blo, 1.0)[:, None], axis=0)
+            cols = np.arange(tlo.shape[1])
+            cut = 0.5 * tlo[dim, cols] + 0.5 * thi[dim, cols]
+            lo2, hi2 = np.repeat(tlo, 2, axis=1), np.repeat(thi, 2, axis=1)
+            hi2[dim, 2 * cols] = cut
+            lo2[dim, 2 * cols + 1] = cut
+            todo = (lo2, hi2)
+        return np.concatenate(done_lo), np.concatenate(done_hi)
+
+    def _coefficients_on(self, lo: np.ndarray, hi: np.ndarray) -> tuple:
+        k, n = lo.shape
         zero = np.zeros(n)
         with np.errstate(all="ignore"):
             leaf = self.scope.leaf(lo, hi, zero, zero, k, 0, None, self.form.constants)
@@ -142,9 +159,9 @@ class ZeroTarget:
             out_lo, out_hi = [], []
             for c in self.form.den:
                 j = ex.evaluate(c, JETS, leaf)
-                if j.g is not None:
+                if j.g is not None and k:
                     j = _tighten(j, ex.evaluate(c, JETS, mleaf), [(lo, hi, mid, i) for i in range(k)],
-                                 (zero, zero, zero, 0)) if k else j
+                                 (zero, zero, zero, 0))
                 out_lo.append(np.broadcast_to(j.v.re.lo, (n,)))
                 out_hi.append(np.broadcast_to(j.v.re.hi, (n,)))
         return np.stack(out_lo, axis=1), np.stack(out_hi, axis=1)

@@ -1,0 +1,179 @@
+"""The certifier: enclosures never below a sampled value, zero exclusion on cases with known
+answers, a counterexample inside a narrow pocket, an honest undecided answer, and the same
+answer on a dask cluster as in this process."""
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from qftopt.certify import certify
+from qftopt.certify.enclose import MarginTarget, Scope
+from qftopt.certify.intervals import Complex, Interval, cexp, cos, log10, sin, sqr
+from qftopt.certify.polynomial import normal_form, routh_stable
+from qftopt.certify.stability import StabilitySearch, ZeroTarget
+from qftopt.evaluate.response import db, frequency_response
+from qftopt.spec import members as mem
+from qftopt.spec.format import CertifySettings, load_spec
+
+SPECS = pathlib.Path(__file__).resolve().parents[1] / "specs"
+
+
+def _points_inside(rng, lo, hi, n):
+    return lo + rng.random((n, len(lo))) * (hi - lo)
+
+
+def test_interval_operations_enclose_sampled_values():
+    rng = np.random.default_rng(0)
+    a = np.sort(rng.uniform(-3, 3, (2, 500)), axis=0)
+    b = np.sort(rng.uniform(0.5, 3, (2, 500)), axis=0)
+    x, y = Interval(a[0], a[1]), Interval(b[0], b[1])
+    t = rng.random((200, 1))
+    xs, ys = a[0] + t * (a[1] - a[0]), b[0] + t[::-1] * (b[1] - b[0])
+    for iv, vals in ((x * y, xs * ys), (x / y, xs / ys), (x - y, xs - ys), (sqr(x), xs ** 2),
+                     (log10(y), np.log10(ys)), (cos(x * 3.0), np.cos(3 * xs)), (sin(x * 3.0), np.sin(3 * xs))):
+        assert np.all(iv.lo <= vals) and np.all(vals <= iv.hi)
+    z = Complex(x, y)
+    e = cexp(z)
+    ze = np.exp(xs + 1j * ys)
+    assert np.all((e.re.lo <= ze.real) & (ze.real <= e.re.hi) & (e.im.lo <= ze.imag) & (ze.imag <= e.im.hi))
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_margin_enclosures_are_never_above_sampled_margins(index):
+    """On random boxes of the paper's family, the proven lower bound of each spec's margin is
+    at most the margin of every member sampled in the box, evaluated by the checker's numpy
+    path (qftopt.evaluate.response), and the bound at the evaluated point is at least it."""
+    spec = load_spec(SPECS / "paper.yaml")
+    design = spec.reference_designs["hand"]
+    item = spec.specs[index]
+    scen = spec.scenario_names
+    scopes = [Scope(spec, design, s) for s in ([scen[1], scen[0]] if item.kind == "spread" else [scen[1]])]
+    target = MarginTarget(item, scopes, [normal_form(spec, design, s.scenario, item.expr) for s in scopes])
+    lo, hi = target.box()
+    rng = np.random.default_rng(1)
+    centres = _points_inside(rng, lo, hi, 24)
+    width = (hi - lo) * rng.uniform(0.002, 0.05, (24, 1))
+    blo, bhi = np.maximum(centres - width, lo), np.minimum(centres + width, hi)
+    bhi[:, -1] = blo[:, -1] * 1.02
+    r = target.enclose(blo, bhi)
+    k = target.k
+    for i in range(len(blo)):
+        pts = _points_inside(rng, blo[i], bhi[i], 40)
+        pts = np.vstack([pts, r["point"][i]])
+        f = []
+        for j, scope in enumerate(scopes):
+            table = {n: pts[:, j * k + m] for m, n in enumerate(spec.uncertain)}
+            fam = mem.from_uncertain(spec, scope.scenario, table, "test")
+            resp = frequency_response(spec, fam, design, {item.expr_name: item.expr}, pts[:, -1])
+            f.append(np.diag(db(resp[item.expr_name])))
+        w = pts[:, -1]
+        fam0 = mem.from_uncertain(spec, scopes[0].scenario, {}, "test")
+        if item.kind == "spread":
+            bnd = frequency_response(spec, fam0, design, {"u": item.upper, "l": item.lower}, w)
+            margin = db(bnd["u"])[0] - db(bnd["l"])[0] - (f[0] - f[1])
+        else:
+            margin = db(frequency_response(spec, fam0, design, {"b": item.bound}, w)["b"])[0] - f[0]
+        assert np.all(r["lb"][i] <= margin + 1e-9)
+        assert r["ub"][i] >= margin[-1] - 1e-9
+
+
+def _cubic(q2: str, q1: str, q0: str, params: dict) -> dict:
+    return {"parameters": params, "tunables": {"K": {"min": 0, "max": 1}},
+            "blocks": {"T": f"1/(s**3 + ({q2})*s**2 + ({q1})*s + ({q0}))"},
+            "specs": [{"name": "any", "kind": "upper", "expr": "T", "bound": 1e6, "omega": {"min": 0.1, "max": 10}}],
+            "objective": "K"}
+
+
+def _stability(spec_dict: dict, boxes: int = 200_000) -> StabilitySearch:
+    spec = load_spec(spec_dict)
+    design = {"K": 0.5}
+    search = StabilitySearch(ZeroTarget(Scope(spec, design, ""), normal_form(spec, design, "", spec.specs[0].expr)))
+    while not search.done and search.boxes < boxes:
+        search.absorb([fn(*args) for fn, args in search.tasks()])
+    return search
+
+
+def test_zero_exclusion_proves_a_robustly_stable_interval_polynomial():
+    """s³ + q2 s² + q1 s + q0 is Hurwitz iff q2·q1 > q0 > 0 (Routh). With q2, q1 ∈ [1, 2],
+    q0 ∈ [0.5, 0.9] Kharitonov's four polynomials are Hurwitz (the worst, q2 = q1 = 1,
+    q0 = 0.9), so the whole family is (V. L. Kharitonov, Differential'nye Uravneniya 14, 1978)."""
+    params = {"a": {"min": 1, "max": 2}, "b": {"min": 1, "max": 2}, "c": {"min": 0.5, "max": 0.9}}
+    assert _stability(_cubic("a", "b", "c", params)).status == "certified"
+
+
+def test_zero_exclusion_finds_the_unstable_kharitonov_vertex():
+    """q0 up to 1.1: the Kharitonov polynomial s³ + s² + s + 1.1 has q2·q1 = 1 < 1.1."""
+    params = {"a": {"min": 1, "max": 2}, "b": {"min": 1, "max": 2}, "c": {"min": 0.5, "max": 1.1}}
+    s = _stability(_cubic("a", "b", "c", params))
+    assert s.status == "counterexample"
+    a, b, c = s.counterexample["theta"]
+    assert a * b < c  # Routh: the member found is unstable
+    assert s.counterexample["pole_real"] > 0
+
+
+def test_zero_exclusion_finds_an_interior_instability_the_vertices_miss():
+    """q2 = 1 + (q − 0.5)², q1 = 1, q0 = 1.05: unstable iff |q − 0.5| < √0.05 (Routh), so both
+    vertices q = 0, 1 are stable; the dependence is not affine, so the edge theorem (Bartlett,
+    Hollot and Huang, Math. Control Signals Systems 1, 1988) does not apply, and zero
+    exclusion on the whole box must find the interior."""
+    params = {"q": {"min": 0, "max": 1, "nominal": 0}}
+    for q in (0.0, 1.0):
+        assert routh_stable([1.05, 1, 1 + (q - 0.5) ** 2, 1]) is True
+    s = _stability(_cubic("1 + (q - 0.5)**2", "1", "1.05", params))
+    assert s.status == "counterexample"
+    assert abs(s.counterexample["theta"][0] - 0.5) < np.sqrt(0.05)
+
+
+def test_a_counterexample_inside_a_narrow_pocket_confirmed_by_exact_poles():
+    """specs/flexible_pocket.yaml: unstable only inside an ellipse of 1.8e-4 of the box (its
+    header); the counterexample lies inside it and its exact closed-loop poles (numpy roots of
+    the characteristic polynomial) have a positive real part."""
+    spec = load_spec(SPECS / "flexible_pocket.yaml")
+    cert = certify(spec, spec.reference_designs["small_gain"], CertifySettings(max_boxes=60_000, executor="serial"))
+    assert cert.status == "counterexample"
+    cx = cert.counterexample
+    assert cx["pole_real"] is not None and cx["pole_real"] > 0
+    w1, w2 = cx["parameters"]["w1"], cx["parameters"]["w2"]
+    assert ((w1 - w2) / 0.003) ** 2 + ((w1 + w2 - 2.14) / 0.006) ** 2 < 1
+    zeta1 = 0.02 - 0.04 / (1 + ((w1 - w2) / 0.003) ** 2 + ((w1 + w2 - 2.14) / 0.006) ** 2)
+    d1, d2 = np.array([1, 2 * zeta1 * w1, w1 ** 2]), np.array([1, 2 * 0.02 * w2, w2 ** 2])
+    char = np.polyadd(np.polymul(d1, d2), 0.01 * np.polyadd(d2, 0.5 * d1))
+    assert np.max(np.roots(char).real) > 0
+
+
+def test_a_tiny_budget_gives_an_undecided_answer_with_what_is_left():
+    spec = load_spec(SPECS / "paper.yaml")
+    cert = certify(spec, spec.reference_designs["hand"], CertifySettings(max_boxes=300, executor="serial"))
+    assert cert.status == "undecided"
+    undecided = [s for s in cert.specs.values() if s["status"] == "undecided"]
+    assert undecided and all(s["left"]["boxes"] > 0 and 0 < s["left"]["volume_fraction"] <= 1 for s in undecided)
+    assert 0 < cert.undecided_fraction <= 1
+    d = cert.to_dict()
+    assert set(d) >= {"status", "worst_margin_lower_bound_db", "specs", "stability", "counterexample", "boxes",
+                      "seconds", "undecided_fraction"}
+
+
+def test_dask_cluster_gives_the_same_answer_as_this_process():
+    distributed = pytest.importorskip("distributed")
+    spec = load_spec(SPECS / "paper.yaml")
+    design = spec.reference_designs["hand"]
+    settings = CertifySettings(max_boxes=3000, executor="serial")
+    local = certify(spec, design, settings)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        remote = certify(spec, design, settings, executor=client)
+    a, b = local.to_dict(), remote.to_dict()
+    for d in (a, b):
+        d.pop("seconds")
+        d.pop("executor")
+    assert a == b
+
+
+@pytest.mark.slow
+def test_the_paper_hand_design_is_certified_near_its_sampled_margin():
+    """docs/certification.md: the sampled worst margin is +0.062 dB (qftopt check)."""
+    spec = load_spec(SPECS / "paper.yaml")
+    cert = certify(spec, spec.reference_designs["hand"], CertifySettings(executor="serial"))
+    assert cert.status == "certified"
+    assert 0.062 - 0.05 <= cert.worst_margin_lower_bound_db <= 0.062

@@ -103,11 +103,12 @@ def test_cli_time_limit_exit_1(tmp_path):
 
 
 @pytest.mark.slow
-def test_table_box_is_infeasible_with_about_2_db():
+def test_table_box_meets_no_design_with_about_2_db():
     # docs/paper.md: on the literal Table I box (every parameter independent) no design of the
-    # paper's structure exists; least violation 2.245 dB (qftopt solve specs/paper_table_box.yaml).
+    # paper's structure is found; least violation 2.245 dB (qftopt solve specs/paper_table_box.yaml);
+    # the interval branch and bound leaves boxes undecided, so it is not proven infeasible.
     r = qftopt.solve(os.path.join(ROOT, "specs", "paper_table_box.yaml"))
-    assert r.status == "infeasible" and not r.verified
+    assert r.status == "not_found" and not r.verified
     assert 1.5 < r.least_violation_db < 3.0
     # Regression bound: earlier versions found 2.2451 dB (one wandered to 2.2461 dB in 5 rounds
     # before an exchange round's least-violation re-solves started at the design's own

@@ -30,7 +30,7 @@ def _reference(result, name: str) -> tuple:
 
 
 def _assert_design_mode_against_qftbx(spec, reference="qftbx"):
-    r = qftopt.solve(spec, mode="design")
+    r = qftopt.solve(spec, mode="design", reference_starts=False)
     assert r.status in ("met_at_design_frequencies", "verified"), r.message
     assert r.report.design_frequency_verdict and r.stable
     _, qftbx = _reference(r, reference)
@@ -39,7 +39,7 @@ def _assert_design_mode_against_qftbx(spec, reference="qftbx"):
 
 
 def _assert_dense_verified_and_not_above(spec, names=()):
-    r = qftopt.solve(spec)
+    r = qftopt.solve(spec, reference_starts=False)
     assert r.status == "verified" and r.verified and r.stable, r.message
     for name in names:
         report, objective = _reference(r, name)
@@ -96,9 +96,9 @@ def test_fopdt_with_the_exact_delay_against_the_pade():
     # Padé lags at most 180°, the delay ω·td without bound (6 rad at 50 rad/s, td = 0.12 s): the
     # exact problem needs more gain (docs/literature.md), and QFTbx's controller, designed on
     # the Padé plant, misses the stability margin (11) on the exact delay.
-    r = qftopt.solve(_spec("fopdt-delay"), mode="design")
+    r = qftopt.solve(_spec("fopdt-delay"), mode="design", reference_starts=False)
     assert r.status == "verified" and r.report.stability.method == "nyquist"
-    pade = qftopt.solve(_spec("fopdt"), mode="design")
+    pade = qftopt.solve(_spec("fopdt"), mode="design", reference_starts=False)
     assert r.objective > 1.2 * pade.objective
     report, _ = _reference(r, "qftbx_pade")
     assert report.stable and not report.verified and report.worst_margin_db < -0.5
@@ -128,7 +128,9 @@ def test_every_battery_problem_is_verified_in_dense_mode(name):
 @pytest.mark.slow
 def test_maglev_upper_extended_has_no_design_in_one_zero_and_one_pole():
     # QFTbx's extended maglev-upper needed two zeros and two poles; in the posed structure the
-    # margin at every frequency cannot be met: infeasible, with the least violation.
-    r = qftopt.solve(_spec("maglev-upper-extended-1z1p"))
-    assert r.status == "infeasible" and r.least_violation_db > 1.0
+    # margin at every frequency cannot be met (QFTbx found no design): no design found, with the
+    # least violation; the magnitude-only interval branch and bound cannot prove it, as the
+    # violation comes from the stability of an open-loop unstable plant.
+    r = qftopt.solve(_spec("maglev-upper-extended-1z1p"), reference_starts=False)
+    assert r.status == "not_found" and r.least_violation_db > 1.0
     assert r.binding and r.binding[0]["spec"] == "stability"

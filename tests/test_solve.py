@@ -30,7 +30,8 @@ SMALL = {
 
 @pytest.fixture(scope="module")
 def paper_result():
-    return qftopt.solve(os.path.join(ROOT, "specs", "paper.yaml"))
+    # as a new user solves it: the reference designs only compared, never used as starts
+    return qftopt.solve(os.path.join(ROOT, "specs", "paper.yaml"), reference_starts=False)
 
 
 def test_paper_optimum_is_verified_and_clearly_cheaper(paper_result):
@@ -83,10 +84,13 @@ def test_a_near_miss_goes_straight_to_the_verdict(paper_result):
     assert rounds[-1]["verified"] and full == paper_result.report.members_checked
 
 
-def test_pi_law_alone_is_infeasible():
-    # The paper (Sec. III-A, V): a PI law alone cannot meet (11), (12) and (14) together.
+def test_pi_law_alone_meets_no_design():
+    # The paper (Sec. III-A, V): a PI law alone cannot meet (11), (12) and (14) together. The
+    # interval branch and bound does not close the 0.451 dB gap within its budget (measured:
+    # 1996 of 4585 boxes left), so the answer is "no design found", not a proven "infeasible".
     r = qftopt.solve(os.path.join(ROOT, "specs", "paper_pi_only.yaml"))
-    assert r.status == "infeasible" and not r.verified
+    assert r.status == "not_found" and not r.verified
+    assert "not a proof that none exists" in r.message
     assert r.design["K_PL"] == 0.0  # fixed tunable kept
     # Measured least violation 0.451 dB (docs/benchmarks.md, README); the checker's worst margin
     # on that design is its negative. abs 0.005 dB: half the checker's tolerance of 0.01 dB.

@@ -118,7 +118,7 @@ def _lift(x) -> Interval:
 def reciprocal(a: Interval) -> Interval:
     """``1/a``; the whole line where ``a`` contains 0."""
     bad = a.contains_zero()
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lo = down(1.0 / a.hi)
         hi = up(1.0 / a.lo)
     return Interval(np.where(bad, -np.inf, lo), np.where(bad, np.inf, hi))

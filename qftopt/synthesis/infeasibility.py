@@ -11,13 +11,12 @@ along its widest side (relative to the whole box). When no box is left the probl
 proven infeasible, and the least enclosure of the violation over the discarded boxes is a
 proven lower bound on the least achievable violation on these samples.
 
-The arithmetic: real intervals ``[lo, hi]`` for the tunables, rectangular complex intervals
-(real and imaginary part intervals) for the expressions, every bound rounded outward by one
-unit in the last place after each IEEE operation (each is correctly rounded, so the exact
-result lies within it); division through ``z·conj(w)/|w|²``. Rectangular enclosures of a
-rational function overestimate on wide boxes (the dependency problem); subdivision makes them
-tight, so the budget (:data:`MAX_BOXES`) decides how close to the feasibility border a proof
-can reach. Moore, Kearfott and Cloud, *Introduction to Interval Analysis* (SIAM 2009), ch. 2–3
+The arithmetic is the certifier's (:mod:`qftopt.certify.intervals`: outward-rounded real and
+rectangular complex intervals; :mod:`qftopt.certify.jets`: their gradients), on the tunables
+of each box with the plant data of each sample as points; each value is the better of the
+plain interval value and the mean-value form around the box centre. Enclosures of a rational
+function overestimate on wide boxes (the dependency problem); subdivision makes them tight, so
+the budget (:data:`MAX_BOXES`) decides how close to the feasibility border a proof can reach. Moore, Kearfott and Cloud, *Introduction to Interval Analysis* (SIAM 2009), ch. 2–3
 and 5 (outward rounding, the inclusion property, branch and bound).
 """
 
@@ -27,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from qftopt.certify.intervals import Complex, Interval, down, up
+from qftopt.certify.jets import JETS, Jet, real_leaf
 from qftopt.expressions import expr as ex
 
 MAX_BOXES = 20000
@@ -36,153 +37,130 @@ BATCH_ELEMENTS = 1 << 20
 """Boxes × samples evaluated at once (memory)."""
 
 
-def _down(a):
-    return np.nextafter(a, -np.inf)
-
-
-def _up(a):
-    return np.nextafter(a, np.inf)
-
-
-def _imul(al, ah, bl, bh):
-    """Real interval product."""
-    with np.errstate(invalid="ignore"):
-        p = np.stack(np.broadcast_arrays(al * bl, al * bh, ah * bl, ah * bh))
-    p = np.where(np.isnan(p), 0.0, p)  # 0·∞ inside a product: the factor that is 0 decides
-    return _down(p.min(axis=0)), _up(p.max(axis=0))
-
-
-def _isq(al, ah):
-    """Real interval square (non-negative)."""
-    lo = np.where((al <= 0) & (ah >= 0), 0.0, np.minimum(al * al, ah * ah))
-    return np.maximum(_down(lo), 0.0), _up(np.maximum(al * al, ah * ah))
-
-
-@dataclass
-class CInterval:
-    """A rectangular complex interval: ``re ∈ [rl, rh]``, ``im ∈ [il, ih]`` (arrays)."""
-
-    rl: np.ndarray
-    rh: np.ndarray
-    il: np.ndarray
-    ih: np.ndarray
-
-    @staticmethod
-    def point(z) -> "CInterval":
-        z = np.asarray(z, dtype=complex)
-        return CInterval(z.real, z.real, z.imag, z.imag)
-
-    @staticmethod
-    def real(lo, hi) -> "CInterval":
-        zero = np.zeros_like(np.asarray(lo, dtype=float))
-        return CInterval(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), zero, zero)
-
-    def abs2(self) -> tuple:
-        """Enclosure of ``|z|²``."""
-        a, b = _isq(self.rl, self.rh)
-        c, d = _isq(self.il, self.ih)
-        return np.maximum(_down(a + c), 0.0), _up(b + d)
-
-
-class IntervalOps(ex.Ops):
-    """:class:`~qftopt.expressions.expr.Ops` on :class:`CInterval` values."""
-
-    def const(self, value):
-        return CInterval.point(value)
-
-    def add(self, a, b):
-        return CInterval(_down(a.rl + b.rl), _up(a.rh + b.rh), _down(a.il + b.il), _up(a.ih + b.ih))
-
-    def sub(self, a, b):
-        return CInterval(_down(a.rl - b.rh), _up(a.rh - b.rl), _down(a.il - b.ih), _up(a.ih - b.il))
-
-    def neg(self, a):
-        return CInterval(-a.rh, -a.rl, -a.ih, -a.il)
-
-    def mul(self, a, b):
-        p, q = _imul(a.rl, a.rh, b.rl, b.rh), _imul(a.il, a.ih, b.il, b.ih)
-        r, t = _imul(a.rl, a.rh, b.il, b.ih), _imul(a.il, a.ih, b.rl, b.rh)
-        return CInterval(_down(p[0] - q[1]), _up(p[1] - q[0]), _down(r[0] + t[0]), _up(r[1] + t[1]))
-
-    def div(self, a, b):
-        n = self.mul(a, CInterval(b.rl, b.rh, -b.ih, -b.il))
-        dl, dh = b.abs2()
-        bad = dl <= 0
-        dl = np.where(bad, 1.0, dl)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv_l, inv_h = _down(1.0 / dh), _up(1.0 / dl)
-        rl, rh = _imul(n.rl, n.rh, inv_l, inv_h)
-        il, ih = _imul(n.il, n.ih, inv_l, inv_h)
-        inf = np.inf
-        return CInterval(np.where(bad, -inf, rl), np.where(bad, inf, rh), np.where(bad, -inf, il),
-                         np.where(bad, inf, ih))
-
-
-INTERVAL = IntervalOps()
-
-
-def db_bounds(z: CInterval) -> tuple:
-    """Enclosure of ``20·log10|z|`` (dB)."""
-    lo, hi = z.abs2()
-    with np.errstate(divide="ignore"):
-        return _down(10.0 * np.log10(lo)) - 1e-12, _up(10.0 * np.log10(hi)) + 1e-12
-
-
-def tunable_intervals(scaling, lo: np.ndarray, hi: np.ndarray) -> dict:
-    """Tunable name → real interval (arrays over boxes) of scaled boxes ``[lo, hi]`` (boxes × d)."""
-    out = {}
-    for name, t in scaling.spec.tunables.items():
-        if t.fixed is not None:
-            out[name] = CInterval.point(np.full(len(lo), t.fixed))
-            continue
-        j = scaling.names.index(name)
+def _value_box(scaling, lo: np.ndarray, hi: np.ndarray) -> tuple:
+    """Tunable-value boxes (boxes × free tunables) of scaled boxes, rounded outward."""
+    vlo, vhi = np.empty_like(lo), np.empty_like(hi)
+    for j, t in enumerate(scaling.tunables):
         if t.log:
-            a, b = _down(10.0 ** lo[:, j]), _up(10.0 ** hi[:, j])
+            a, b = down(10.0 ** lo[:, j]), up(10.0 ** hi[:, j])
         else:
-            a, b = _down(t.scale * lo[:, j]), _up(t.scale * hi[:, j])
-        out[name] = CInterval.real(np.minimum(a, b), np.maximum(a, b))
-    return out
+            a, b = down(t.scale * lo[:, j]), up(t.scale * hi[:, j])
+        vlo[:, j], vhi[:, j] = np.minimum(a, b), np.maximum(a, b)
+    return vlo, vhi
 
 
-def enclose(model, data: np.ndarray, tunables: dict) -> CInterval:
-    """Enclosure of a spec expression over boxes × samples.
-
-    Parameters
-    ----------
-    model : SpecModel
-        Its data slots are evaluated per sample (``data``: samples × (re, im) of each slot).
-    data : array, shape (samples, 2·slots)
-    tunables : dict
-        Name → :class:`CInterval` over boxes, shape ``(boxes,)``.
-
-    Returns
-    -------
-    CInterval
-        Shape ``(boxes, samples)``.
-    """
+def _tree_values(model, data: np.ndarray, leaves: dict, ops, point):
+    """A spec expression on the ops' values: tunables from ``leaves``, data slots per sample."""
     slots = {ex.to_text(node): i for i, node in enumerate(model.slots)}
-    col = {name: CInterval(v.rl[:, None], v.rh[:, None], v.il[:, None], v.ih[:, None])
-           for name, v in tunables.items()}
     memo: dict = {}
 
     def walk(node):
         if not model.depends(node):
             i = slots[ex.to_text(node)]
-            return CInterval.point((data[:, 2 * i] + 1j * data[:, 2 * i + 1])[None, :])
+            return point(data[:, 2 * i], data[:, 2 * i + 1])
         if isinstance(node, ex.Name):
-            if node.id in col:
-                return col[node.id]
+            if node.id in leaves:
+                return leaves[node.id]
             if node.id not in memo:
                 memo[node.id] = walk(model.spec.blocks[node.id])
             return memo[node.id]
         if isinstance(node, ex.Neg):
-            return INTERVAL.neg(walk(node.operand))
+            return ops.neg(walk(node.operand))
         if isinstance(node, ex.Pow):
-            return INTERVAL.power(walk(node.base), node.exponent)
-        a, b = walk(node.left), walk(node.right)
-        return {"+": INTERVAL.add, "-": INTERVAL.sub, "*": INTERVAL.mul, "/": INTERVAL.div}[node.op](a, b)
+            return ops.power(walk(node.base), node.exponent)
+        left, right = walk(node.left), walk(node.right)
+        return {"+": ops.add, "-": ops.sub, "*": ops.mul, "/": ops.div}[node.op](left, right)
 
     return walk(model.item.expr)
+
+
+def enclose_db(model, data: np.ndarray, scaling, lo: np.ndarray, hi: np.ndarray) -> tuple:
+    """Enclosure of ``20·log10|f|`` (dB) of one spec over boxes × samples.
+
+    The better of the plain interval value and the mean-value form around the box centre
+    (:mod:`qftopt.certify.jets`), part by part.
+
+    Parameters
+    ----------
+    model : SpecModel
+        Its data slots are evaluated per sample.
+    data : array, shape (samples, 2·slots)
+    scaling : Scaling
+    lo, hi : arrays, shape (boxes, free tunables)
+        Scaled boxes.
+
+    Returns
+    -------
+    lower, upper : arrays, shape (boxes, samples)
+    """
+    n_box, n_s = len(lo), len(data)
+    vlo, vhi = _value_box(scaling, lo, hi)
+    d = len(scaling.names)
+    rep = lambda a: np.repeat(a, n_s)  # noqa: E731  (box-major flattening)
+    tile = lambda a: np.tile(a, n_box)  # noqa: E731
+    fixed = {n: t.fixed for n, t in scaling.spec.tunables.items() if t.fixed is not None}
+
+    def point(re, im):
+        return Complex(Interval.point(tile(re)), Interval.point(tile(im)))
+
+    def jet_point(re, im):
+        return Jet(point(re, im))
+
+    leaves = {n: Jet(Complex.point(v)) for n, v in fixed.items()}
+    for j, name in enumerate(scaling.names):
+        leaves[name] = real_leaf(rep(vlo[:, j]), rep(vhi[:, j]), j, d)
+    jet = _tree_values(model, data, leaves, JETS, jet_point)
+    mid = 0.5 * vlo + 0.5 * vhi
+    centre = {n: Complex.point(v) for n, v in fixed.items()}
+    for j, name in enumerate(scaling.names):
+        m = rep(mid[:, j])
+        centre[name] = Complex(Interval.point(m), Interval.point(np.zeros_like(m)))
+    fc = _tree_values(model, data, centre, _COMPLEX, point)
+    value = jet.v
+    if jet.g is not None:
+        spread = Complex(Interval.point(np.zeros(n_box * n_s)), Interval.point(np.zeros(n_box * n_s)))
+        for j in range(d):
+            dx = Interval(down(rep(vlo[:, j] - mid[:, j])), up(rep(vhi[:, j] - mid[:, j])))
+            gj = Complex(Interval(jet.g.re.lo[j], jet.g.re.hi[j]), Interval(jet.g.im.lo[j], jet.g.im.hi[j]))
+            spread = spread + gj.scale(dx)
+        centred = fc + spread
+        value = Complex(value.re.intersect(centred.re), value.im.intersect(centred.im))
+    m2 = value.abs2()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f_lo = down(10.0 * np.log10(m2.lo)) - DB_SLACK
+        f_hi = up(10.0 * np.log10(m2.hi)) + DB_SLACK
+    f_lo = np.where(np.isnan(f_lo), -np.inf, f_lo)
+    f_hi = np.where(np.isnan(f_hi), np.inf, f_hi)
+    return f_lo.reshape(n_box, n_s), f_hi.reshape(n_box, n_s)
+
+
+class _ComplexOps(ex.Ops):
+    """Expression backend on :class:`~qftopt.certify.intervals.Complex` values."""
+
+    def const(self, value):
+        return Complex.point(value)
+
+    def add(self, a, b):
+        return a + b
+
+    def sub(self, a, b):
+        return a - b
+
+    def mul(self, a, b):
+        return a * b
+
+    def div(self, a, b):
+        return a / b
+
+    def neg(self, a):
+        return -a
+
+
+_COMPLEX = _ComplexOps()
+
+DB_SLACK = 1e-9
+"""Widening of every dB bound (numpy's log10 is accurate to a few units in the last place;
+this covers it at any magnitude a spec meets)."""
 
 
 def violation_bounds(sets: list, scaling, lo: np.ndarray, hi: np.ndarray, rows: list | None = None) -> tuple:
@@ -202,7 +180,6 @@ def violation_bounds(sets: list, scaling, lo: np.ndarray, hi: np.ndarray, rows: 
     witness : list of (set index, row) per box
         The sample that gives the bound.
     """
-    tun = tunable_intervals(scaling, lo, hi)
     proven = np.full(len(lo), -np.inf)
     witness = np.full((len(lo), 2), -1, dtype=int)
     for k, ss in enumerate(sets):
@@ -213,7 +190,7 @@ def violation_bounds(sets: list, scaling, lo: np.ndarray, hi: np.ndarray, rows: 
             if not len(cols):
                 continue
             idx = (np.arange(ss.n_members)[:, None] * n_w + cols[None, :]).ravel()
-            f_lo, f_hi = db_bounds(enclose(ss.model, ss.data[idx], tun))
+            f_lo, f_hi = enclose_db(ss.model, ss.data[idx], scaling, lo, hi)
             f_lo = f_lo.reshape(len(lo), ss.n_members, len(cols))
             f_hi = f_hi.reshape(len(lo), ss.n_members, len(cols))
             v = f_lo.max(axis=1) - f_hi.min(axis=1) - ss.bound[cols][None, :]
@@ -222,7 +199,7 @@ def violation_bounds(sets: list, scaling, lo: np.ndarray, hi: np.ndarray, rows: 
             idx = np.arange(len(ss.data)) if rows is None else np.asarray(rows[k], dtype=int)
             if not len(idx):
                 continue
-            f_lo, f_hi = db_bounds(enclose(ss.model, ss.data[idx], tun))
+            f_lo, f_hi = enclose_db(ss.model, ss.data[idx], scaling, lo, hi)
             b = ss.bound[idx % n_w][None, :]
             v = f_lo - b if kind == "upper" else b - f_hi
             where = idx

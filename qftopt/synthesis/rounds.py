@@ -27,6 +27,7 @@ import numpy as np
 from qftopt.expressions import expr as ex
 from qftopt.spec import members as mem
 from qftopt.synthesis import global_search as gs
+from qftopt.synthesis.infeasibility import Proof, prove_infeasible
 from qftopt.synthesis.active_nlp import ActiveNLP
 from qftopt.verify.check import CheckReport, check, check_many
 from qftopt.errors import SpecError
@@ -88,6 +89,12 @@ PHASE1_PASSES, PHASE1_ITERATIONS = 4, 100
 """Constraint-generation passes and Ipopt iterations per pass of a start's feasibility solve:
 a start that needs more is not worth the time (measured on fopdt without reference designs:
 unbounded, 6 screened starts took 11.6 s, three of them ending infeasible after 1.2–6.4 s)."""
+
+PROOF_NEAR_DB, PROOF_SPREAD_MEMBERS, PROOF_SAMPLES, PROOF_SECONDS = 3.0, 3, 200, 10.0
+"""The infeasibility proof's samples: per spec at most PROOF_SAMPLES of those within
+PROOF_NEAR_DB of the least-violation design's worst, the most violated first (for a spread,
+the PROOF_SPREAD_MEMBERS highest and lowest members at its worst frequencies); and its time
+budget (s). A proof on fewer samples is as much a proof, and each box costs less."""
 
 GLOBAL_KEEP = 3
 """Local optima of the global phase's reduced problem that start the full problem."""
@@ -1001,6 +1008,9 @@ class _Run:
             binding, message = self._no_stabilizer_binding(report)
         elif status == "not_found":
             least_db = max(0.0, -report.worst_margin_db)
+            self.proof = self._prove_infeasible(x)
+            if self.proof.proven:
+                status = "infeasible"
             for r in sorted(report.specs, key=lambda r: r.worst_margin_db):
                 if r.worst_margin_db < -report.tolerance_db:
                     binding.append({"spec": r.name, "label": r.label, "margin_db": r.worst_margin_db,
@@ -1012,9 +1022,19 @@ class _Run:
                 amount = (f"the least largest violation found is between {max(self.lv_sampled, 0.0):.3f} dB "
                           f"(the sampled problem's) and {least_db:.3f} dB (the checker's, on the least-violation "
                           f"design; the exchange stopped after {len(self.rounds)} rounds before the two met)")
-            message = (f"no design found that meets every spec for every member: {amount}; a local search, "
-                       "not a proof that none exists: relax the binding specs, give the controller more "
-                       "freedom, or add starts (solve.starts)")
+            proof = self.proof
+            if proof.proven:
+                message = (f"no design of this structure in the box meets every spec for every member, proven by "
+                           f"interval branch and bound over the tunable box on {proof.samples} sampled points "
+                           f"({proof.boxes} boxes): every design violates one of them by at least "
+                           f"{proof.least_violation_bound_db:.3g} dB; {amount}; relax the binding specs or give "
+                           "the controller more freedom")
+            else:
+                message = (f"no design found that meets every spec for every member: {amount}; a local search, "
+                           f"not a proof that none exists (interval branch and bound on {proof.samples} sampled "
+                           f"points left {proof.open_boxes} of {proof.boxes + proof.open_boxes} boxes undecided): "
+                           "relax the binding specs, give the controller more freedom, or add starts "
+                           "(solve.starts)")
         elif status != "interrupted":
             if report.verified:
                 status = "verified"
@@ -1047,6 +1067,30 @@ class _Run:
             nlp=dict(solver.last_size, ipopt_iterations=solver.iterations),
         )
 
+
+    def _prove_infeasible(self, x: np.ndarray) -> Proof:
+        """Interval branch and bound on the samples that bind the least-violation design ``x``
+        (a proof on a subset of the samples holds for all of them, and for the family)."""
+        solver = self.solver
+        t = -_worst_violation(solver.samples, x)
+        rows = _select(solver.samples, x, PROOF_NEAR_DB, t, spread_k=PROOF_SPREAD_MEMBERS)
+        sets = []
+        for ss, r in zip(solver.samples.sets, rows):
+            if not len(r):
+                continue
+            margins = ss.margins(x)
+            if ss.model.item.kind == "spread":  # the extreme members at the binding frequencies
+                cols = np.unique(r % len(ss.omega))
+                cols = cols[np.argsort(margins[cols], kind="stable")[:PROOF_SAMPLES // (2 * PROOF_SPREAD_MEMBERS)]]
+                members = np.unique(r // len(ss.omega))
+                r = (members[:, None] * len(ss.omega) + cols[None, :]).ravel()
+                sets.append(SampleSet(ss.model, ss.omega[cols], len(members), ss.data[r], ss.bound[cols]))
+            else:  # the most violated rows, as one member at their own frequencies
+                r = r[np.argsort(margins.ravel()[r], kind="stable")[:PROOF_SAMPLES]]
+                w = r % len(ss.omega)
+                sets.append(SampleSet(ss.model, ss.omega[w], 1, ss.data[r], ss.bound[w]))
+        deadline = time.perf_counter() + PROOF_SECONDS
+        return prove_infeasible(sets, solver.scaling, time_left=lambda: deadline - time.perf_counter())
 
     def _why_not_verified(self, report: CheckReport) -> str:
         """What the checker found wrong, with numbers, and why the rounds stopped."""

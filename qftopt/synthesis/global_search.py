@@ -23,7 +23,11 @@ from scipy.stats import qmc
 SCREEN_POINTS = 256
 """Sobol' points screened by default (a power of two keeps the sequence balanced)."""
 
-DISTANCE = 0.1
+OVERSHOOT = 0.1
+"""The screened sequence fills the box widened by this fraction of its width on each side,
+clipped back: 1/12 of the points on each face of each coordinate."""
+
+DISTANCE = 0.25
 """Two selected starts are at least this far apart (scaled box, each axis on [0, 1], max norm)."""
 
 
@@ -50,11 +54,18 @@ class Screen:
 
 
 def sobol_points(lo: np.ndarray, hi: np.ndarray, n: int, seed: int) -> np.ndarray:
-    """``n`` scrambled Sobol' points in the box ``[lo, hi]`` (seeded, deterministic)."""
+    """``n`` scrambled Sobol' points in the box ``[lo, hi]`` (seeded, deterministic).
+
+    The sequence fills the box widened by :data:`OVERSHOOT` on every side and is clipped back
+    to it, so that a fraction of the points lies on the faces: minimum-gain optima often have a
+    tunable at a limit (a pole at its lowest frequency, a zero at its highest), and a local
+    solve from the interior rarely reaches a face it has no reason to approach.
+    """
     if n <= 0:
         return np.zeros((0, len(lo)))
     m = int(np.ceil(np.log2(n)))
     u = qmc.Sobol(d=len(lo), scramble=True, seed=seed).random_base2(m)[:n]
+    u = np.clip(-OVERSHOOT + (1 + 2 * OVERSHOOT) * u, 0.0, 1.0)
     return lo + u * (hi - lo)
 
 

@@ -80,8 +80,6 @@ POLISH_RTOL = 1e-6
 """A re-solve of an accepted design that lowers the objective by more than this (relative)
 goes on with the rounds."""
 
-FEASIBILITY_FIRST = False
-
 PHASE1_DB = 0.1
 """Margin (dB) by which a start's feasibility solve meets every sample before minimizing."""
 
@@ -725,8 +723,10 @@ class _Solver:
             # Sharing the rows that bound earlier starts saves re-solves when minimizing; in the
             # least-violation problem it only grows the NLP (measured on the Table I box: 18.6 s
             # with sharing, 11.7 s without, same least violation).
-            x, info = self.local_solve(x0, least_violation, None if least_violation else shared,
-                                       feasibility_first=FEASIBILITY_FIRST)
+            x, info = self.local_solve(x0, least_violation, None if least_violation else shared)
+            if not least_violation and not info["feasible"]:
+                # minimizing from outside the feasible set failed: feasibility first, then minimize
+                x, info = self.local_solve(x0, False, shared, feasibility_first=True)
             out.append((x, info))
         key = (lambda r: r[1]["t"]) if least_violation else (
             lambda r: (not r[1]["feasible"], r[1]["objective"] if r[1]["feasible"] else -r[1]["worst_sample_margin_db"]))

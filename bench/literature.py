@@ -8,6 +8,10 @@ Usage::
 
     python bench/literature.py                      # every spec in specs/literature/, both modes
     python bench/literature.py --specs dcm-k unstable --out /tmp/lit.md
+    python bench/literature.py --no-reference-starts   # as a user without reference designs
+
+The two runs keep tables of their own in docs/literature.md; ``bench/compare_battery.py``
+compares a run without reference starts with the best gain known.
 """
 
 from __future__ import annotations
@@ -118,8 +122,9 @@ def table(rows: list) -> str:
         def status(r):
             if r is None:
                 return "–"
-            if r["status"] == "infeasible":
-                return f"infeasible, least violation {r['least_violation_db'] or 0:.3f} dB"
+            if r["status"] in ("infeasible", "not_found"):
+                word = "infeasible" if r["status"] == "infeasible" else "no design found"
+                return f"{word}, least violation {r['least_violation_db'] or 0:.3f} dB"
             return _verdicts(r)
 
         lines.append(
@@ -130,20 +135,22 @@ def table(rows: list) -> str:
 
 
 BEGIN, END = "<!-- table: bench/literature.py -->", "<!-- /table -->"
+BEGIN_FREE, END_FREE = "<!-- table: bench/literature.py --no-reference-starts -->", "<!-- /table-free -->"
 
 
-def write_table(path: str, text: str) -> None:
+def write_table(path: str, text: str, reference_starts: bool = True) -> None:
     """Replace the table between the markers of ``path`` (the rest of the page is kept), or
-    write a page with the table alone."""
-    block = f"{BEGIN}\n{text}\n{END}"
+    append it. The run without reference starts has markers of its own."""
+    begin, end = (BEGIN, END) if reference_starts else (BEGIN_FREE, END_FREE)
+    block = f"{begin}\n{text}\n{end}"
     old = ""
     if os.path.exists(path):
         with open(path, encoding="utf-8") as fh:
             old = fh.read()
-    if BEGIN in old and END in old:
-        new = old[:old.index(BEGIN)] + block + old[old.index(END) + len(END):]
-    else:
-        new = block + "\n"
+    if begin in old and end in old:
+        new = old[:old.index(begin)] + block + old[old.index(end) + len(end):]
+    else:  # a page without this table: appended
+        new = (old.rstrip() + "\n\n" if old else "") + block + "\n"
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(new)
 
@@ -165,7 +172,7 @@ def main(argv=None) -> int:
         return 0
     if args.from_json:
         with open(args.from_json, encoding="utf-8") as fh:
-            write_table(args.out, table(json.load(fh)))
+            write_table(args.out, table(json.load(fh)), not args.no_reference_starts)
         return 0
     names = args.specs or sorted(f.removesuffix(".yaml") for f in os.listdir(FOLDER) if f.endswith(".yaml"))
     from qftopt.common.progress import enabled, progress, status
@@ -180,7 +187,7 @@ def main(argv=None) -> int:
         if not enabled():  # on a terminal the bar says it; in a log, a line per solve
             brief = row.get("error") or f"{row['status']} {row['objective']:.6g}"
             print(f"{name:32s} {mode:6s} {brief}  {row['seconds']:.1f} s", file=sys.stderr, flush=True)
-    write_table(args.out, table(rows))
+    write_table(args.out, table(rows), not args.no_reference_starts)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(rows, fh, indent=1, default=float)

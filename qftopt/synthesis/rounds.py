@@ -581,14 +581,14 @@ class _Solver:
                     t_floor: float = -np.inf, feasibility_first: bool = False) -> tuple[np.ndarray, dict]:
         """Constraint generation from one start: solve, add violated candidates, re-solve.
 
-        ``feasibility_first`` (a start of the multi-start, minimizing): from a start that
-        violates the samples, a first solve reduces the largest violation until every sample
-        is met by :data:`PHASE1_DB`, and the minimization starts there; when no such design
-        is found, the start has failed. Ipopt, minimizing from far outside the feasible set,
-        drives the objective to its bound and ends infeasible (measured on acc90-toolbox
-        without reference designs: 12 of 17 screened starts). An exchange round's re-solve
-        starts near the feasible set and minimizes at once (the feasibility solve can leave
-        the basin: toolbox-1 went from 1638 to 56 452).
+        ``feasibility_first`` (the retry of a start whose minimization ended infeasible): from
+        a start that violates the samples, a first solve reduces the largest violation until
+        every sample is met by :data:`PHASE1_DB`, and the minimization starts there; when no
+        such design is found, the start has failed. Ipopt, minimizing from far outside the
+        feasible set, can drive the objective to its bound and end infeasible (measured on
+        acc90-toolbox without reference designs: 12 of 17 screened starts); as the first step
+        of every start the feasibility solve leaves good basins instead (fopdt in design mode
+        found no design, dcm-ka-w5 dense 59 841 for 594.198; docs/global_search.md).
 
         ``shared`` (per-spec row sets) is merged into the first NLP and updated with the final
         active rows, so that later starts of a multi-start begin with the rows that bound
@@ -955,14 +955,13 @@ class _Run:
             if not info["feasible"]:
                 x_new, info = self._best(False, x)
                 if x_new is None:
+                    x = None  # no design meets the samples any more
                     break
             x = x_new
-        else:
-            x_new = x
         if best is not None:
             self.report = best[2]
             return best[1]
-        return x if x_new is not None else None
+        return x
 
     def _least_violation(self, start=None):
         """Minimize the largest violation (dB) with exchange rounds; returns (x, sampled t)."""

@@ -325,6 +325,17 @@ class StabilityModel:
         self._fixed_zero_fns = [ca.Function("zc", [self.p], [ca.vertcat(*c)]) for c in self.fixed_zeros]
         self._free_zero_fns = [ca.Function("fz", [self.x, self.p], [ca.vertcat(*c)]) for c in self.free_zeros]
         self._patterns: dict = {}
+        self._families: dict = {}
+
+    def family_data(self, family: Family, probes: list) -> "_FamilyData":
+        """The design-independent part of a stability set of ``family`` (the last few families kept)."""
+        key = (id(family), tuple(np.asarray(z, dtype=float).tobytes() for z in probes))
+        hit = self._families.get(key)
+        if hit is None or hit[0] is not family:
+            if len(self._families) >= 4:
+                self._families.pop(next(iter(self._families)))
+            hit = self._families[key] = (family, _FamilyData(self, family, probes))
+        return hit[1]
 
     @property
     def free_factors(self) -> list:
@@ -385,6 +396,79 @@ def _names_deep(node, blocks) -> set:
     return out
 
 
+class _FamilyData:
+    """What no design changes in a family's stability set: the parameter values, the
+    coefficients that vanish at every probe design, the fixed poles and zeros, and which fixed
+    poles are left after cancellation (per count of roots at the origin).
+
+    Parameters
+    ----------
+    model : StabilityModel
+    family : Family
+    probes : list of arrays
+        Scaled designs at which identically-zero coefficients are recognized.
+    """
+
+    def __init__(self, model: StabilityModel, family: Family, probes: list):
+        n = len(family)
+        self.pv = pv = model.param_values(family)
+        probes = [np.asarray(z, dtype=float) for z in probes]
+        anywhere = np.zeros(model.x.numel())  # the fixed factors do not depend on the design
+
+        def probe_zero(values_at) -> np.ndarray:
+            if not probes:
+                return np.ones_like(values_at(anywhere), dtype=bool)
+            return _identically_zero(np.stack([values_at(z) for z in probes]))
+
+        self.origin_poles = np.zeros(n, dtype=int)
+        self.probe_zero: dict = {}
+        fixed_roots = []
+        for i, (key, _, dep) in enumerate(model.factors):
+            if key == 0:  # s itself
+                self.origin_poles += 1
+            elif dep:
+                self.probe_zero[i] = probe_zero(lambda z, i=i: model.coefficients(i, z, pv))
+            else:
+                fixed_roots.append(_roots_ascending(model.coefficients(i, anywhere, pv)))
+        self.free_zero_probe_zero = [
+            probe_zero(lambda z, f=f: np.asarray(mapped(f, n)(z, pv.T)).T.reshape(n, -1))
+            for f in model._free_zero_fns]
+        zero_roots = [_roots_ascending(np.asarray(f(pv.T)).T.reshape(n, -1)) for f in model._fixed_zero_fns]
+        self.poles = np.concatenate(fixed_roots + [np.zeros((n, 0), complex)], axis=1)
+        self.zeros = np.concatenate(zero_roots + [np.zeros((n, 0), complex)], axis=1)
+        self._cancelled: dict = {}
+
+    def cancelled(self, origin_poles: np.ndarray, origin_zeros: np.ndarray) -> np.ndarray:
+        """Per member, the largest real part of the fixed poles (with ``origin_poles`` at 0) left
+        after cancelling fixed zeros (with ``origin_zeros`` at 0) as the checker does; ``-inf``
+        if none is left."""
+        key = (origin_poles.tobytes(), origin_zeros.tobytes())
+        hit = self._cancelled.get(key)
+        if hit is not None:
+            return hit.copy()
+        poles, zeros = self.poles, self.zeros
+        n = len(origin_poles)
+        out = np.full(n, -np.inf)
+        for m in (range(n) if poles.shape[1] or origin_poles.any() else ()):
+            p = poles[m][np.isfinite(poles[m])]
+            z = list(zeros[m][np.isfinite(zeros[m])]) + [0.0] * int(origin_zeros[m])
+            p = list(p) + [0.0] * int(origin_poles[m])
+            left = []
+            for root in p:
+                hit = next((j for j, zr in enumerate(z) if abs(zr - root) <= MATCH_RTOL * max(abs(root), abs(zr), 1e-300)
+                            or (root == 0 and zr == 0)), None)
+                if hit is None:
+                    left.append(root)
+                else:
+                    z.pop(hit)
+            if left:
+                out[m] = max(np.real(left))
+        if len(self._cancelled) >= 4:
+            self._cancelled.pop(next(iter(self._cancelled)))
+        self._cancelled[key] = out
+        return out.copy()
+
+
 def _identically_zero(values: np.ndarray) -> np.ndarray:
     """Coefficients exactly zero at every probe design (probes × members × coefficients)."""
     return np.all(values == 0.0, axis=0)
@@ -395,6 +479,11 @@ def _roots_ascending(coeffs: np.ndarray) -> np.ndarray:
     if coeffs.shape[1] <= 1:
         return np.zeros((len(coeffs), 0), dtype=complex)
     return roots_batched(coeffs[:, ::-1])[1]
+
+
+def _degrees(roots: np.ndarray, count: int) -> np.ndarray:
+    """Minus the largest real part of each row of ``roots`` (``inf`` without roots)."""
+    return -np.nanmax(roots.real, axis=1) if roots.size else np.full(count, np.inf)
 
 
 class StabilitySet:
@@ -425,20 +514,18 @@ class StabilitySet:
     def __init__(self, model: StabilityModel, family: Family, x_ref: np.ndarray, sigma: float, probes: list):
         self.model, self.family, self.sigma = model, family, float(sigma)
         n = len(family)
-        self.pv = model.param_values(family)
-        fixed_roots = []
-        origin_poles = np.zeros(n, dtype=int)
+        fixed = model.family_data(family, probes)
+        self.pv = fixed.pv
+        x_ref = np.asarray(x_ref, dtype=float)
+        origin_poles = fixed.origin_poles.copy()
         self.patterns: list = []
+        self._memo: dict = {}
+        ref_degrees = []
         for i, (key, coeffs, dep) in enumerate(model.factors):
-            if key == 0:  # s itself
-                origin_poles += 1
+            if key == 0 or not dep:
                 continue
-            if not dep:
-                c = model.coefficients(i, x_ref, self.pv)
-                fixed_roots.append(_roots_ascending(c))
-                continue
-            vals = np.stack([model.coefficients(i, np.asarray(z, float), self.pv) for z in [x_ref, *probes]])
-            zero = _identically_zero(vals)
+            here = model.coefficients(i, x_ref, self.pv)
+            zero = fixed.probe_zero[i] & (here == 0.0)  # zero at the reference design and every probe
             width = zero.shape[1]
             low = np.where(zero.all(axis=1), 0, np.argmax(~zero, axis=1))
             high = np.where(zero.all(axis=1), 0, width - 1 - np.argmax(~zero[:, ::-1], axis=1))
@@ -449,38 +536,37 @@ class StabilitySet:
                     continue  # a constant (or identically zero) factor: no root that could move
                 pat = model.pattern(i, lo_, hi_)
                 pat = _Pattern(pat.factor, lo_, hi_, members, pat.fn, pat.jac, pat.hess, pat.raw, pat.n_rows)
-                pat.data = self._data(pat, vals[0][members, lo_:hi_ + 1], members)
+                pat.data, degrees = self._data(pat, here[members, lo_:hi_ + 1], members)
                 self.patterns.append(pat)
+                ref_degrees.append(degrees)
+        # The degrees at the reference design come from the roots the scales were taken from.
+        self._remember(("degrees", x_ref.tobytes()), ref_degrees)
         # Fixed zeros (and tunable-dependent zeros at the origin) cancel fixed poles, as in the checker.
-        zero_roots = [_roots_ascending(np.asarray(f(self.pv.T)).T.reshape(n, -1)) for f in model._fixed_zero_fns]
         origin_zeros = np.zeros(n, dtype=int)
-        for f in model._free_zero_fns:
-            vals = np.stack([np.asarray(mapped(f, n)(np.asarray(z, float), self.pv.T)).T.reshape(n, -1)
-                             for z in [x_ref, *probes]])
-            zero = _identically_zero(vals)
+        for k, f in enumerate(model._free_zero_fns):
+            zp = fixed.free_zero_probe_zero[k]
+            if not zp[:, :1].any():
+                continue  # no member's constant coefficient vanishes at the probes: no zero at the origin
+            vals = np.asarray(mapped(f, n)(x_ref, self.pv.T)).T.reshape(n, -1)
+            zero = zp & (vals == 0.0)
             origin_zeros += np.where(zero.all(axis=1), 0, np.argmax(~zero, axis=1))
-        poles = np.concatenate(fixed_roots + [np.zeros((n, 0), complex)], axis=1)
-        zeros = np.concatenate(zero_roots + [np.zeros((n, 0), complex)], axis=1)
-        self.fixed_max_real = np.full(n, -np.inf)
-        for m in (range(n) if poles.shape[1] or origin_poles.any() else ()):
-            p = poles[m][np.isfinite(poles[m])]
-            z = list(zeros[m][np.isfinite(zeros[m])]) + [0.0] * int(origin_zeros[m])
-            p = list(p) + [0.0] * int(origin_poles[m])
-            left = []
-            for root in p:
-                hit = next((j for j, zr in enumerate(z) if abs(zr - root) <= MATCH_RTOL * max(abs(root), abs(zr), 1e-300)
-                            or (root == 0 and zr == 0)), None)
-                if hit is None:
-                    left.append(root)
-                else:
-                    z.pop(hit)
-            if left:
-                self.fixed_max_real[m] = max(np.real(left))
+        self.fixed_max_real = fixed.cancelled(origin_poles, origin_zeros)
         self.fixed_unstable = [int(m) for m in np.flatnonzero(self.fixed_max_real >= 0)]
 
-    def _data(self, pat: _Pattern, coeffs: np.ndarray, members: np.ndarray) -> np.ndarray:
-        """Per member: parameters, ω₀, sign, σ and the row scales at the reference design."""
+    def _remember(self, key: tuple, value: list) -> list:
+        """Keep ``value`` (arrays made read-only) under ``key``; the last few are kept."""
+        for v in value:
+            v.setflags(write=False)
+        if len(self._memo) >= 8:
+            self._memo.pop(next(iter(self._memo)))
+        self._memo[key] = value
+        return value
+
+    def _data(self, pat: _Pattern, coeffs: np.ndarray, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per member: parameters, ω₀, sign, σ and the row scales at the reference design; and
+        each member's stability degree there (as :meth:`pattern_degrees`)."""
         roots = _roots_ascending(coeffs)
+        degrees = _degrees(roots, len(coeffs))
         mags = np.abs(roots)
         with np.errstate(divide="ignore"):
             logm = np.where(np.isfinite(mags) & (mags > 0), np.log(np.where(mags > 0, mags, 1.0)), np.nan)
@@ -503,17 +589,25 @@ class StabilitySet:
         here = np.asarray(raw(b.T, (self.sigma / w0)[None, :])).T.reshape(count, pat.n_rows)
         used = np.where(here > 0, here, reference)
         pat.physical = used / reference
-        return np.column_stack([self.pv[members], w0, sgn, np.full(len(coeffs), self.sigma), used])
+        return np.column_stack([self.pv[members], w0, sgn, np.full(len(coeffs), self.sigma), used]), degrees
 
     def values(self, x: np.ndarray, sigma: float | None = None) -> list:
-        """Normalized rows per pattern, arrays of shape (members, rows); ≥ 0 is stable with degree σ."""
+        """Normalized rows per pattern, arrays of shape (members, rows); ≥ 0 is stable with degree σ.
+
+        The arrays are read-only: the last few designs' rows are kept and returned again.
+        """
+        x = np.asarray(x, dtype=float)
+        key = ("values", x.tobytes(), sigma)
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
         out = []
         for pat in self.patterns:
             d = pat.data.copy()
             if sigma is not None:
                 d[:, len(self.model.param_names) + 2] = sigma
             out.append(np.asarray(mapped(pat.fn, len(d))(x, d.T)).T)
-        return out
+        return self._remember(key, out)
 
     def physical(self, x: np.ndarray) -> list:
         """Rows per pattern on the reference-polynomial scale (1: every root on the negative real
@@ -526,13 +620,21 @@ class StabilitySet:
         return float(min((v.min() for v in vals if v.size), default=np.inf))
 
     def pattern_degrees(self, x: np.ndarray) -> list:
-        """Per pattern, each member's minus largest real part of the pattern's roots (1/s)."""
+        """Per pattern, each member's minus largest real part of the pattern's roots (1/s).
+
+        Read-only arrays, kept for the last few designs (the reference design's from the roots
+        computed for its scales).
+        """
+        x = np.asarray(x, dtype=float)
+        key = ("degrees", x.tobytes())
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
         out = []
         for pat in self.patterns:
             c = self.model.coefficients(pat.factor, x, self.pv[pat.members])[:, pat.low:pat.high + 1]
-            r = _roots_ascending(c)
-            out.append(-np.nanmax(r.real, axis=1) if r.size else np.full(len(pat.members), np.inf))
-        return out
+            out.append(_degrees(_roots_ascending(c), len(pat.members)))
+        return self._remember(key, out)
 
     def degree(self, x: np.ndarray) -> float:
         """Stability degree at ``x``: minus the largest real part of any tunable-dependent root (1/s)."""

@@ -14,7 +14,7 @@ the reverse for lower bounds, and for a tracking spread epigraph variables per f
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -227,6 +227,10 @@ class SpecModel:
         return db(bound_response(self.spec, item.bound, omega))
 
 
+MEMO_DESIGNS = 3
+"""Designs whose sample values a :class:`SampleSet` keeps."""
+
+
 @dataclass
 class SampleSet:
     """The samples of one spec: members × frequencies, with their data rows.
@@ -249,17 +253,21 @@ class SampleSet:
     bound: np.ndarray
 
     family: Family | None = None
-    _memo: tuple = (None, None)
+    _memo: dict = field(default_factory=dict, repr=False)
 
     def values_db(self, x: np.ndarray) -> np.ndarray:
         """``20log10|f|`` of every sample at the scaled design ``x``, shape (members, frequencies).
 
         Candidate screening evaluates many samples at one design; the numpy evaluator does that
-        several times faster than a mapped CasADi function (the NLP itself uses CasADi).
+        several times faster than a mapped CasADi function (the NLP itself uses CasADi). The
+        values at the last :data:`MEMO_DESIGNS` designs are kept: a local solve asks again at its
+        start and at each solution.
         """
         key = np.asarray(x, dtype=float).tobytes()
-        if self._memo[0] == key:
-            return self._memo[1]
+        hit = self._memo.pop(key, None)
+        if hit is not None:
+            self._memo[key] = hit  # most recently used last
+            return hit
         model = self.model
         if self.family is None:
             out = np.asarray(model.f_db.map(len(self.data))(x, self.data.T))
@@ -268,7 +276,9 @@ class SampleSet:
             design = model.scaling.to_design(x)
             f = frequency_response(model.spec, self.family, design, {"f": model.item.expr}, self.omega)["f"]
             out = db(f)
-        self._memo = (key, out)
+        if len(self._memo) >= MEMO_DESIGNS:
+            self._memo.pop(next(iter(self._memo)))
+        self._memo[key] = out
         return out
 
     def margins(self, x: np.ndarray) -> np.ndarray:

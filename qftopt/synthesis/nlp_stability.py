@@ -557,7 +557,7 @@ class StabilitySet:
         """Keep ``value`` (arrays made read-only) under ``key``; the last few are kept."""
         for v in value:
             v.setflags(write=False)
-        if len(self._memo) >= 8:
+        if len(self._memo) >= 4:
             self._memo.pop(next(iter(self._memo)))
         self._memo[key] = value
         return value

@@ -423,7 +423,7 @@ class _Solver:
         cache = self.__dict__.setdefault("_stability_sets", {})
         hit = cache.get(key)
         if hit is None or hit[0] is not self.samples.family:
-            if len(cache) >= 8:
+            if len(cache) >= 16:
                 cache.pop(next(iter(cache)))
             hit = cache[key] = (self.samples.family,
                                 StabilitySet(self.stability_model, self.samples.family, x, self.sigma, self.probes))

@@ -7,7 +7,9 @@ Usage::
 The cases run in turn, the trees alternating within each run (this tree first, then each
 baseline), so that the machine's drift falls on every tree alike. Per case and tree it prints
 the median whole-process wall time, the median solve time (``qftopt.solve`` alone, after
-imports and spec loading) and their ratios to each baseline, and the result of the last run
+imports and spec loading), the median CPU time of the process and its workers, and their
+ratios to each baseline (on a machine shared with other work, CPU time varies less than wall
+time), and the result of the last run
 (status, objective, largest violation or worst margin). Cases:
 
 - ``box``: ``qftopt solve specs/paper_table_box.yaml --quiet`` (2049 design members, no design),
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -61,9 +64,9 @@ def run_once(tree: str, case: str) -> dict:
         args = [sys.executable, "-c", SCALE, tree]
     else:
         args = [sys.executable, "-m", "qftopt.cli", "solve", os.path.join(tree, spec), "--quiet"]
-    t = time.perf_counter()
+    t, before = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run(args, cwd=tree, env=env, capture_output=True, text=True)
-    wall = time.perf_counter() - t
+    wall, after = time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN)
     lines = p.stdout.strip().splitlines()
     if spec is None:
         out = json.loads(lines[-1])
@@ -77,6 +80,7 @@ def run_once(tree: str, case: str) -> dict:
         row = lines[next(i for i, line in enumerate(lines) if line.startswith("comparison")) + 2]
         out["result"] = f"exit {p.returncode}, " + " ".join(row.split())
     out["wall_s"] = wall
+    out["cpu_s"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)  # with its workers
     return out
 
 
@@ -96,16 +100,17 @@ def main(argv=None) -> int:
                 for name, tree in trees:
                     runs[name].append(run_once(tree, case))
             print(f"{case}: {args.runs} alternating runs per tree")
-            med = {name: (statistics.median(r["wall_s"] for r in rs), statistics.median(r["solve_s"] for r in rs))
+            med = {name: tuple(statistics.median(r[k] for r in rs) for k in ("wall_s", "solve_s", "cpu_s"))
                    for name, rs in runs.items()}
             for name, rs in runs.items():
                 last = rs[-1]
                 walls = ", ".join(f"{r['wall_s']:.2f}" for r in rs)
                 line = (f"  {name:>10}: whole process median {med[name][0]:.2f} s ({walls}); solve median "
-                        f"{med[name][1]:.2f} s; {last['result']}")
+                        f"{med[name][1]:.2f} s; CPU median {med[name][2]:.2f} s; {last['result']}")
                 if name != "this tree":
                     line += (f"; this tree / {name}: {med['this tree'][0] / med[name][0]:.3f} whole process, "
-                             f"{med['this tree'][1] / med[name][1]:.3f} solve")
+                             f"{med['this tree'][1] / med[name][1]:.3f} solve, "
+                             f"{med['this tree'][2] / med[name][2]:.3f} CPU")
                 print(line, flush=True)
     finally:
         for tree in made:

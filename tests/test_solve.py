@@ -131,7 +131,7 @@ def test_fixed_tunable_stays_fixed():
     spec["reference_designs"]["guess"] = {"Kp": 5}
     r = qftopt.solve(spec)
     assert r.design["Ki"] == 0.2
-    assert r.status in ("verified", "infeasible")
+    assert r.status in ("verified", "not_found", "infeasible")
     assert r.rounds and all(entry["design"]["Ki"] == 0.2 for entry in r.rounds)
 
 

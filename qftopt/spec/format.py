@@ -250,6 +250,9 @@ class CheckSettings:
         Local search over the continuous parameters from the worst members.
     loop_margins : bool
         Report the worst gain and phase margins of ``loop.L`` (needs a ``loop``).
+    instability_search : bool
+        Search the continuous box for an unstable member from the least stable sampled ones
+        (:mod:`qftopt.verify.instability`).
     """
 
     points_per_decade: int = 200
@@ -258,6 +261,7 @@ class CheckSettings:
     tolerance_db: float = 0.01
     worst_case_search: bool = True
     loop_margins: bool = True
+    instability_search: bool = True
 
 
 @dataclass(frozen=True)
@@ -1257,7 +1261,7 @@ def _check_settings(data: Any) -> CheckSettings:
         return CheckSettings()
     path = "check"
     _keys(data, path, ("points_per_decade", "random_members", "seed", "tolerance_db", "worst_case_search",
-                       "loop_margins"))
+                       "loop_margins", "instability_search"))
     out = {}
     for key, lo, hi in (("points_per_decade", 10, 100000), ("random_members", 0, 10**7), ("seed", 0, 2**32 - 1)):
         if key in data:
@@ -1270,7 +1274,7 @@ def _check_settings(data: Any) -> CheckSettings:
         if not 0 <= v <= 10:
             raise SpecError(f"expected a tolerance in [0, 10] dB, got {v:g}", f"{path}.tolerance_db")
         out["tolerance_db"] = v
-    for key in ("worst_case_search", "loop_margins"):
+    for key in ("worst_case_search", "loop_margins", "instability_search"):
         if key in data:
             if not isinstance(data[key], bool):
                 raise SpecError("expected true or false", f"{path}.{key}")

@@ -36,6 +36,7 @@ from qftopt.evaluate.response import bound_response, db, frequency_response, tra
 from qftopt.expressions.zpk import NotRational, Zpk, concat as zpk_concat, magnitude_db, magnitude_extremes
 from qftopt.errors import SpecError
 from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, SpecItem, load_spec
+from qftopt.verify.instability import InstabilitySearch, search_instability
 from qftopt.verify.stability import StabilityResult, check_stability
 from qftopt.common.threads import single_blas_thread
 from qftopt.verify.margins import MarginResult, loop_margins
@@ -149,6 +150,17 @@ class CheckReport:
     certificate : object or None
         The certifier's answer (:class:`qftopt.certify.Certificate`) when asked for
         (``qftopt.check(..., certify=True)``).
+    seed : int
+        Seed of the random members.
+    random_members : int
+        Random members per scenario (0 without uncertain parameters).
+    evaluation : dict
+        ``zpk_gap_db``: the largest gap found between the exact zero/pole/gain forms and the
+        direct evaluation (dB); ``direct``: the expressions evaluated directly everywhere
+        (grid, refinement, design frequencies) because that gap exceeded
+        :data:`ZPK_AGREEMENT_DB`.
+    instability_search : dict
+        What the instability search did (:class:`qftopt.verify.instability.InstabilitySearch`).
     """
 
     design: dict
@@ -164,6 +176,10 @@ class CheckReport:
     design_frequency_mode: bool = False
     margins: MarginResult | None = None
     certificate: Any = None
+    seed: int = 0
+    random_members: int = 0
+    evaluation: dict = field(default_factory=dict)
+    instability_search: dict = field(default_factory=dict)
 
     @property
     def worst_margin_db(self) -> float:
@@ -191,12 +207,35 @@ class CheckReport:
         return self.verified
 
     @property
+    def verdict_level(self) -> str:
+        """The strongest verdict level reached: ``"certified"`` (a proof over the continuous box
+        and frequency range, :attr:`certificate`), ``"sampled"`` (verified on the sampled
+        members), ``"design_frequencies"`` (met at the design frequencies only) or ``"none"``."""
+        if self.verified and self.certificate is not None and self.certificate.status == "certified":
+            return "certified"
+        if self.verified:
+            return "sampled"
+        return "design_frequencies" if self.design_frequency_verdict else "none"
+
+    @property
+    def sampling(self) -> str:
+        """Which members the verdict judged, in words."""
+        if not self.random_members:
+            return f"{self.members_checked} sampled members"
+        return (f"{self.members_checked} sampled members ({self.random_members} random per scenario, "
+                f"seed {self.seed})")
+
+    @property
     def verdict_summary(self) -> str:
         """Both verdicts in one sentence, with where the dense check fails."""
         first = "met at the design frequencies" if self.design_frequency_verdict else \
             "NOT met at the design frequencies"
         if self.verified:
-            return f"{first}; VERIFIED on the dense range with closed-loop stability"
+            if self.verdict_level == "certified":
+                return (f"{first}; VERIFIED on {self.sampling} over the dense range with closed-loop "
+                        "stability; CERTIFIED over the whole parameter box and frequency range")
+            return (f"{first}; VERIFIED on {self.sampling} over the dense range with closed-loop stability "
+                    "(sampled, not certified)")
         why = []
         for r in self.specs:
             if not r.met:
@@ -228,6 +267,7 @@ class CheckReport:
         out["worst_margin_db"] = self.worst_margin_db
         out["design_frequency_margin_db"] = self.design_frequency_margin_db
         out["verdict_summary"] = self.verdict_summary
+        out["verdict_level"] = self.verdict_level
         return out
 
 
@@ -377,18 +417,28 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                 extra = mem.concat(found)
                 dense.add(extra, offset=len(family))
                 family = mem.concat([family, extra])
+        closed_loops = {item.expr_name: item.expr for item in spec.specs}
+        instability = InstabilitySearch(reason="off (check.instability_search)")
+        if getattr(settings, "instability_search", True):
+            forms = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
+            instability = search_instability(spec, family, design, closed_loops, forms)
+            if instability.members:
+                extra = mem.concat(instability.members)
+                dense.add(extra, offset=len(family))
+                family = mem.concat([family, extra])
         describe = _describer(spec, family)
         tfs = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
+        # where the exact forms and the direct evaluation disagree, every magnitude is direct
+        magnitude_tfs = {name: (None if name in dense.fallback else tf) for name, tf in tfs.items()}
         results = []
         for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
-            results.append(_refine(item, ev.margin_function(item, tfs[item.expr_name], family), margin, hi, lo,
-                                   omega, describe, settings.tolerance_db, between=item.omega.data is None))
-        closed_loops = {item.expr_name: item.expr for item in spec.specs}
+            results.append(_refine(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), margin,
+                                   hi, lo, omega, describe, settings.tolerance_db, between=item.omega.data is None))
         stability = check_stability(spec, family, design, closed_loops, describe, tfs)
         verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
         for item, r in zip(spec.specs, results):
-            _design_frequency_margin(item, ev.margin_function(item, tfs[item.expr_name], family), r, describe,
-                                     settings.tolerance_db)
+            _design_frequency_margin(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), r,
+                                     describe, settings.tolerance_db)
         margins = None
         if margin_job is not None:
             # the search's members are judged apart and merged, so the result cannot depend on timing
@@ -413,6 +463,10 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         design_frequency_verdict=bool(all(r.design_frequency_met for r in results)),
         design_frequency_mode=any(item.design_frequencies is not None for item in spec.specs),
         margins=margins,
+        seed=int(settings.seed),
+        random_members=int(settings.random_members) if spec.uncertain else 0,
+        evaluation={"zpk_gap_db": float(dense.zpk_gap_db), "direct": sorted(dense.fallback)},
+        instability_search=instability.to_dict(),
     )
 
 
@@ -525,13 +579,15 @@ class _Dense:
         self.tfs: dict = {}
         self.zpk_gap_db = 0.0
         self.direct_fallback = False
+        self.fallback: set = set()  # expressions evaluated directly everywhere (grid, refinement, design ω)
 
     def add(self, family: Family, offset: int = 0) -> None:
         """Evaluate more members and fold them into the extremes.
 
         The dense grid is evaluated from the exact zero/pole/gain forms (fast, real arithmetic);
         the direct expression evaluation on every 8th grid point must agree with it, or the
-        direct values are used on the whole grid.
+        direct values are used on the whole grid, for these members and every later batch
+        (:attr:`fallback`; the refinement and the design-frequency verdict use them too).
         """
         exprs = {}
         for item in self.spec.specs:
@@ -546,8 +602,10 @@ class _Dense:
             chunks = _chunks(n, len(omega))
             gap = gaps.get(name, 0.0)
             self.zpk_gap_db = max(self.zpk_gap_db, gap)
-            use_direct = tf is None or not gap <= ZPK_AGREEMENT_DB
-            self.direct_fallback |= use_direct and tf is not None
+            use_direct = tf is None or name in self.fallback or not gap <= ZPK_AGREEMENT_DB
+            if use_direct and tf is not None:
+                self.direct_fallback = True
+                self.fallback.add(name)
             # pass 2: the dense grid, chunk by chunk, folded into the per-frequency extremes
             for start, stop in chunks:
                 sub = family.take(np.arange(start, stop))

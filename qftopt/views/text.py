@@ -57,10 +57,17 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if title:
         lines.append(title)
     lines.append(f"  design: {format_design(spec, report.design)}")
+    rnd = getattr(report, "random_members", 0)
+    drawn = f" ({rnd} random per scenario, seed {report.seed})" if rnd else ""
     lines.append(
-        f"  checked {report.members_checked} members on {report.grid_points} dense grid points, "
+        f"  checked {report.members_checked} members{drawn} on {report.grid_points} dense grid points, "
         f"tolerance {report.tolerance_db:g} dB"
     )
+    evaluation = getattr(report, "evaluation", None) or {}
+    if evaluation.get("direct"):
+        lines.append(f"  evaluation: the zero/pole/gain forms of {', '.join(evaluation['direct'])} disagree with the "
+                     f"direct evaluation by up to {evaluation['zpk_gap_db']:.3g} dB: direct values on the grid, in "
+                     "the refinement and at the design frequencies")
     if spec.measured:
         lines.append(f"  family: {len(spec.measured_labels)} measured plants ({', '.join(spec.measured_labels[:6])}"
                      f"{', ...' if len(spec.measured_labels) > 6 else ''}) x the parametric members; measured blocks "
@@ -102,6 +109,14 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
             else:
                 what = f"{u['rhp_zeros']} zeros of 1 + L in the right half plane"
             lines.append(f"    {u['function']}: {what} for {format_member(spec, u['member'])}")
+    search = getattr(report, "instability_search", None) or {}
+    if search.get("searched"):
+        found = (f"{search['unstable_found']} unstable members found (judged above)" if search["unstable_found"]
+                 else "no unstable member found")
+        lines.append(f"  instability search from the {search['starts']} least stable sampled members: largest "
+                     f"closed-loop pole real part reached {search['max_real_pole']:.4g} 1/s; {found}")
+    elif search.get("reason") and spec.uncertain:
+        lines.append(f"  instability search: not run ({search['reason']})")
     if method == "nyquist":
         if not st.nyquist_agrees:
             lines.append(f"  WARNING: the Nyquist count is not an integer for {len(st.disagreements)}+ members")
@@ -123,8 +138,20 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if report.design_frequency_verdict and not report.verified:
         lines.append("  passes at the design frequencies but NOT on the dense range with stability: "
                      + report.verdict_summary.split(": ", 1)[-1])
-    lines.append(f"  verdict: {'VERIFIED' if report.verified else 'NOT VERIFIED'} (dense range + closed-loop stability)")
+    lines.append(f"  verdict: {verdict_line(report)}")
     return "\n".join(lines)
+
+
+def verdict_line(report: CheckReport) -> str:
+    """The verdict and its level: certified, verified on N sampled members, or not verified."""
+    level = getattr(report, "verdict_level", "sampled" if report.verified else "none")
+    if level == "certified":
+        return (f"CERTIFIED (proof over the whole parameter box and frequency range); VERIFIED on "
+                f"{report.members_checked} sampled members (dense range + closed-loop stability)")
+    if report.verified:
+        return (f"VERIFIED on {report.members_checked} sampled members (dense range + closed-loop stability; "
+                "sampled, not certified: --certify proves it over the whole box)")
+    return f"NOT VERIFIED on {report.members_checked} sampled members (dense range + closed-loop stability)"
 
 
 def objective_unit(spec: Spec) -> str:

@@ -5,7 +5,8 @@ queue. A round takes the boxes with the lowest lower bounds, halves each across 
 that costs its bound most (the largest ``sup|∂m/∂x_i|·width_i``), and encloses the children
 (:meth:`qftopt.certify.enclose.MarginTarget.enclose`). The smallest margin evaluated at a point
 is an upper bound ``U`` of the worst margin; a box whose lower bound is within ``gap`` of ``U``
-cannot change the answer by more than ``gap`` and leaves the queue. The proven bound is the
+cannot change the answer by more than ``gap`` and leaves the queue, once its lower bound is
+also at least the spec's ``floor`` (``−tolerance``: met or not is decided). The proven bound is the
 smallest lower bound of every box ever left or still queued.
 
 Everything is ordered by value and then by creation, so the same budget in boxes gives the
@@ -92,7 +93,10 @@ class MarginSearch:
         The spec.
     targets : list of MarginTarget
     gap : float
-        Stop refining a box once its lower bound is within this of the best point (dB).
+        Stop refining a box once its lower bound is within this of the best point (dB) ...
+    floor : float
+        ... and not below this (the margin that decides met or not, ``−tolerance``), unless
+        a point below it is already known (then the spec fails, whatever the box holds).
     batch : int
         Boxes split per round.
     """
@@ -100,6 +104,7 @@ class MarginSearch:
     name: str
     targets: list
     gap: float = 0.02
+    floor: float = -math.inf
     batch: int = 256
     boxes: int = 0
     best_ub: float = math.inf
@@ -168,7 +173,7 @@ class MarginSearch:
                  "hi": ([q["hi"]] if q["hi"] is not None else []) + his, "lb": [q["lb"]] + lbs,
                  "smear": ([q["smear"]] if q["smear"] is not None else []) + smears}
         q = {key: np.concatenate(v) if v else None for key, v in parts.items()}
-        keep = q["lb"] < self.best_ub - self.gap
+        keep = (q["lb"] < self.best_ub - self.gap) | ((q["lb"] < self.floor) & (self.best_ub >= self.floor))
         if np.any(~keep):
             self.pruned_lb = min(self.pruned_lb, float(np.min(q["lb"][~keep])))
         self._queue = {key: v[keep] for key, v in q.items()}

@@ -190,7 +190,7 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
                        for a in scopes for b in scopes]
         else:
             targets = [MarginTarget(item, [scopes[a]], [fs[a]] if fs[a] else None) for a in scopes]
-        margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db)
+        margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db, floor=-tol)
     stab_searches: dict = {}
     stab_notes: dict = {}
     seen: dict = {}
@@ -348,24 +348,34 @@ def _stability_counterexample(spec, design, item, scen: str, s: StabilitySearch)
             "margin_db": None, "pole_real": pole_real, "pole_real_certifier": float(cx["pole_real"])}
 
 
-def certify_report(spec, design: Mapping, report, args) -> None:
-    """Certify for the command line (``qftopt check --certify``): the spec's ``certify:``
-    settings with the budget and executor of the command line, into ``report.certificate``."""
+def command_line_settings(spec, args, seconds: bool = True) -> CertifySettings:
+    """The spec's ``certify:`` settings with the command line's ``--max-boxes``,
+    ``--executor`` and (with ``seconds``) ``--max-seconds``."""
     import dataclasses
 
-    settings = spec.certify
     changes = {}
     if args.max_boxes is not None:
         if args.max_boxes < 1:
             raise SpecError(f"expected a whole number ≥ 1, got {args.max_boxes}", "--max-boxes", file="<command line>")
         changes["max_boxes"] = args.max_boxes
-    if args.max_seconds is not None:
+    if seconds and args.max_seconds is not None:
         if not args.max_seconds > 0:
             raise SpecError(f"expected a time > 0 s, got {args.max_seconds:g}", "--max-seconds", file="<command line>")
         changes["max_seconds"] = args.max_seconds
     if args.executor is not None:
-        changes["executor"] = args.executor
-    settings = dataclasses.replace(settings, **changes)
+        if args.executor.startswith("dask://") or args.executor in ("local", "serial") or \
+                args.executor.startswith("local:"):
+            changes["executor"] = args.executor
+        else:
+            raise SpecError(f"expected local, local:N, serial or dask://HOST:PORT, got {args.executor!r}",
+                            "--executor", file="<command line>")
+    return dataclasses.replace(spec.certify, **changes)
+
+
+def certify_report(spec, design: Mapping, report, args) -> None:
+    """Certify for the command line (``qftopt check --certify``): the spec's ``certify:``
+    settings with the budget and executor of the command line, into ``report.certificate``."""
+    settings = command_line_settings(spec, args)
     try:
         cert = certify(spec, design, settings, tolerance_db=report.tolerance_db)
     except SpecError as err:

@@ -91,9 +91,18 @@ def _cmd_solve(args) -> int:
 
         require_loop(spec, resolve(spec))
     progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
+    certify_settings = None
+    if args.certify:
+        if (args.mode or spec.solve.get("mode") or "dense") == "design":
+            raise SpecError("--certify proves the dense range: it does not apply to --mode design", "--certify",
+                            file="<command line>")
+        from qftopt.certify.run import command_line_settings
+
+        certify_settings = command_line_settings(spec, args, seconds=False)
     result = qftopt.solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds,
                           progress=progress, mode=args.mode,
-                          reference_starts=False if args.no_reference_starts else None)
+                          reference_starts=False if args.no_reference_starts else None,
+                          certify=True if args.certify else None, certify_settings=certify_settings)
     print(format_solve(spec, result), flush=True)
     data = result.to_dict()
     if spec.notes:
@@ -140,6 +149,8 @@ def _cmd_solve(args) -> int:
                                 simulation=out["simulation"], figures=out["figures"],
                                 simulation_images=out["simulation_images"])
             print(f"wrote {page}")
+    if args.certify:
+        return EXIT_VERIFIED if result.status == "certified" else EXIT_NOT_VERIFIED
     met = result.verified or result.status == "met_at_design_frequencies"
     return EXIT_VERIFIED if met else EXIT_NOT_VERIFIED
 
@@ -183,6 +194,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="dense (default): verified on the dense range; design: each spec at its design frequencies")
     p.add_argument("--no-reference-starts", action="store_true",
                    help="judge the spec's reference designs only; never start from them or return one")
+    p.add_argument("--certify", action="store_true",
+                   help="certify the optimum over the whole box and frequency range, re-solving on counterexamples "
+                        "(exit 0 only if certified)")
+    p.add_argument("--executor", metavar="WHERE", help="certification boxes: local (default), local:N, serial, dask://HOST:PORT")
+    p.add_argument("--max-boxes", type=int, default=None, help="certification budget in boxes (per certification)")
     p.add_argument("--plots", metavar="DIR", help="write Nichols charts, closed-loop families and steps here")
     p.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
     p.set_defaults(func=_cmd_solve)

@@ -138,6 +138,13 @@ class SolveOptions:
         Use the spec's reference designs as starts, for the objective's scale and as the
         answer when one the checker accepts is cheaper than the optimum (default). ``False``:
         the references are only judged and compared, as for a user who has none.
+    certify : bool
+        Certify the verified optimum (:func:`qftopt.certify.certify`); each counterexample
+        enters the exchange and the problem is solved again, until the design is certified or
+        the certification budget (the spec's ``certify:`` section) runs out
+        (:mod:`qftopt.synthesis.certified`).
+    certify_settings : CertifySettings or None
+        Overrides the spec's ``certify:`` section.
     """
 
     starts: int = 6
@@ -154,6 +161,8 @@ class SolveOptions:
     mode: str = "dense"
     stability_degree: float | None = None
     reference_starts: bool = True
+    certify: bool = False
+    certify_settings: Any = None
 
 
 @dataclass
@@ -192,6 +201,11 @@ class Result:
     at_box_limits : list of dict
         The tunables of ``design`` at a limit of their box (:func:`qftopt.spec.box.at_box_limits`):
         there the box, not the specs, decided the value.
+    certificate : Certificate or None
+        With ``certify``: the certifier's answer on ``design``.
+    certification_rounds : list of dict
+        With ``certify``: one entry per certification (design, objective, answer, bound,
+        counterexample, boxes, seconds).
     """
 
     design: dict
@@ -208,6 +222,14 @@ class Result:
     solve_seconds: float
     nlp: dict
     at_box_limits: list = field(default_factory=list)
+    certificate: Any = None
+    certification_rounds: list = field(default_factory=list)
+
+    @property
+    def verdict_level(self) -> str:
+        """``"certified"``, ``"sampled"``, ``"design_frequencies"`` or ``"none"``
+        (:attr:`qftopt.verify.check.CheckReport.verdict_level` of :attr:`report`)."""
+        return self.report.verdict_level
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import result_repr
@@ -236,6 +258,13 @@ class Result:
             "stability": rep["stability"],
             "design_frequency_verdict": rep.get("design_frequency_verdict"),
             "verdict_summary": rep.get("verdict_summary"),
+            "verdict_level": rep.get("verdict_level"),
+            "sampling": {"members_checked": rep.get("members_checked"), "random_members": rep.get("random_members"),
+                         "seed": rep.get("seed")},
+            "instability_search": rep.get("instability_search"),
+            "evaluation": rep.get("evaluation"),
+            "certificate": rep.get("certificate"),
+            "certification_rounds": self.certification_rounds,
             "margins": rep.get("margins"),
             "reference_designs": {
                 name: {"objective": r_obj, "verified": r.verified, "stable": r.stable,
@@ -792,14 +821,39 @@ class _Run:
         self.best_verified = None  # scaled design of the best fully verified point so far
         self.last_x = None
         s = spec.check
-        # Between rounds: fewer random members and no loop margins (they do not enter the verdict).
+        # Between rounds: fewer random members, no loop margins, no instability search (they do
+        # not enter the verdict).
         self.quick = dataclasses.replace(s, random_members=min(s.random_members, opts.round_random_members),
-                                         loop_margins=False)
+                                         loop_margins=False, instability_search=False)
         self.reference_settings = dataclasses.replace(s, loop_margins=False)
+        # The quick checks and the least-violation rounds draw with the spec's seed; a full check
+        # draws with the first seed no check whose members entered the exchange has used, so a
+        # passing one is a verdict on members the optimizer never saw.
+        self.used_seeds = {s.seed}
+        self.verdict_seed = s.seed + 1
+
+    def _verdict_settings(self) -> CheckSettings:
+        """The spec's checker settings with a seed whose members never entered the exchange."""
+        return dataclasses.replace(self.spec.check, seed=self.verdict_seed)
+
+    def _is_verdict(self, report: CheckReport) -> bool:
+        """``report`` is a full check (the spec's settings) on members the exchange never used."""
+        s = self.spec.check
+        full = report.random_members == (s.random_members if self.spec.uncertain else 0)
+        return full and (report.seed not in self.used_seeds or not report.random_members) and \
+            report.members_checked >= _full_members(self.spec)
+
+    def _add_critical(self, report: CheckReport, threshold_db: float) -> int:
+        """The solver's :meth:`_Solver.add_critical`; the report's seed is used from then on."""
+        added = self.solver.add_critical(report, threshold_db, self.opts.mode)
+        self.used_seeds.add(report.seed)
+        while self.verdict_seed in self.used_seeds:
+            self.verdict_seed += 1
+        return added
 
     def _progress(self, x, report: CheckReport, mode: str, t_start: float) -> None:
         self.last_x = x
-        if report.verified and report.members_checked >= _full_members(self.spec):
+        if report.verified and self._is_verdict(report):
             if self.best_verified is None or self.solver.objective(x) < self.solver.objective(self.best_verified):
                 self.best_verified = x
         entry = {
@@ -820,7 +874,12 @@ class _Run:
 
     def run(self) -> Result:
         with single_blas_thread():  # the worker process inherits the limit at the fork
-            return self._run()
+            result = self._run()
+        if self.opts.certify:
+            from qftopt.synthesis.certified import certify_result
+
+            result = certify_result(self, result)
+        return result
 
     def _run(self) -> Result:
         status, message, least, x = "not_verified", "", None, None
@@ -906,28 +965,38 @@ class _Run:
             return None, None
         return x, info
 
-    def _minimize(self, x_warm=None):
+    def _minimize(self, x_warm=None, local: bool = False):
         """Multi-start, then exchange rounds; ``None`` when the samples admit no feasible design.
 
-        ``x_warm``: a design that meets the samples, tried before the starts. A design the
+        ``x_warm``: a design that meets the samples, tried before the starts (with ``local``:
+        a design that may violate new samples, re-solved from there first, the multi-start only
+        if that fails). A design the
         mode's verdict accepts is re-solved once more on the samples so far: when that lowers
         the objective (a verified design can keep slack, e.g. after a re-solve fell back to
         another start), the rounds go on from there. The best accepted design is the answer.
         """
-        x, info = self._best(False, x_warm)
+        x = None
+        if local and x_warm is not None:
+            x, info = self.solver.local_solve(x_warm, False)
+            if not info["feasible"]:
+                x, info = self.solver.local_solve(x_warm, False, feasibility_first=True)
+            x = x if info["feasible"] else None
+        if x is None:
+            x, info = self._best(False, x_warm)
         if x is None:
             return None
         objective = self.solver.objective
         best = None  # (objective, x, report) of the best design the verdict accepted
-        settings, final = self.quick, False
+        final = False
         for _ in range(self.opts.max_rounds):
             t_start = time.perf_counter()
+            settings = self._verdict_settings() if final else self.quick
             report = check(self.spec, self.solver.scaling.to_design(x), settings)
             self._progress(x, report, "minimize", t_start)
             self.report = report
             if _goal_met(report, self.opts.mode):
                 if not final:
-                    settings, final = self.spec.check, True  # the verdict: the spec's own checker settings
+                    final = True  # the verdict: the spec's own checker settings, on unseen members
                     continue
                 value = float(objective(x))
                 if best is None or value < best[0]:
@@ -935,13 +1004,13 @@ class _Run:
                 x_new, info = self.solver.local_solve(x, False)
                 if not info["feasible"] or info["objective"] >= value - POLISH_RTOL * abs(value):
                     break
-                x, settings, final = x_new, self.quick, False
+                x, final = x_new, False
                 continue
-            if self.solver.add_critical(report, 0.02, self.opts.mode) == 0 or self.solver.time_left() <= 0:
+            if self._add_critical(report, 0.02) == 0 or self.solver.time_left() <= 0:
                 self.stalled = best is None
                 break
             if _goal_margin(report, self.opts.mode) >= -NEAR_MISS_TOLERANCES * report.tolerance_db:
-                settings, final = self.spec.check, True  # a near miss: the re-solve is judged by the verdict
+                final = True  # a near miss: the re-solve is judged by the verdict
             x_new, info = self.solver.local_solve(x, False)
             if not info["feasible"]:  # Ipopt lost its way from outside the new samples: feasibility first
                 x_new, info = self.solver.local_solve(x, False, feasibility_first=True)
@@ -975,7 +1044,7 @@ class _Run:
             if report.worst_margin_db >= -target - report.tolerance_db:
                 self.lv_converged = True  # the checker finds what the samples found
                 break
-            if self.solver.add_critical(report, -target - 0.5 * report.tolerance_db, self.opts.mode) == 0:
+            if self._add_critical(report, -target - 0.5 * report.tolerance_db) == 0:
                 break
             if self.solver.time_left() <= 0:
                 break
@@ -990,9 +1059,10 @@ class _Run:
             x = solver.scaling.to_x(base)
         design = solver.scaling.to_design(x)
         report = self.report
-        if (report is None or report.design != design or report.members_checked < _full_members(spec)
+        if (report is None or report.design != design or not self._is_verdict(report)
                 or (spec.check.loop_margins and getattr(spec, "loop_text", None) and report.margins is None)):
-            report = check(spec, design)  # the reported verdict: the spec's own checker settings
+            # the reported verdict: the spec's own checker settings, on members the exchange never used
+            report = check(spec, design, self._verdict_settings())
         reports = self._references.result()
         refs = {name: (reports[name], float(solver.objective(solver.scaling.to_x(d))))
                 for name, d in spec.reference_designs.items()}

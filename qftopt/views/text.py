@@ -142,6 +142,12 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     return "\n".join(lines)
 
 
+_LEVELS = {"certified": "certified (a proof over the whole parameter box and frequency range)",
+           "sampled": "verified on sampled members (not certified: solve --certify proves it)",
+           "design_frequencies": "met at the design frequencies only",
+           "none": "not verified"}
+
+
 def verdict_line(report: CheckReport) -> str:
     """The verdict and its level: certified, verified on N sampled members, or not verified."""
     level = getattr(report, "verdict_level", "sampled" if report.verified else "none")
@@ -184,8 +190,11 @@ def format_solve(spec: Spec, result) -> str:
             lines.append(f"  binding: {b['label']} {b['spec']} {b['margin_db']:+.3f} dB at {b['omega']:.4g} rad/s, {where}")
         lines.append("least-violation design:")
     else:
-        if result.verified:
-            head = "optimum (verified by the checker)"
+        if result.status == "certified":
+            head = "optimum (CERTIFIED over the whole parameter box and frequency range)"
+        elif result.verified:
+            head = (f"optimum (verified on {result.report.members_checked} sampled members by the checker"
+                    + ("; not certified" if getattr(result, "certificate", None) is None else "") + ")")
         elif result.status == "met_at_design_frequencies":
             head = "optimum of the design-frequency problem (met at the design frequencies and stable, by the checker)"
         else:
@@ -210,6 +219,14 @@ def format_solve(spec: Spec, result) -> str:
     for n, obj, rep in rows:
         lines.append(f"  {n:<20} {fmt_value(obj, unit):>16}  {rep.worst_margin_db:>+10.3f} dB  "
                      f"{'VERIFIED' if rep.verified else 'not verified'}{'' if rep.stable else ' (UNSTABLE)'}")
+    cert = getattr(result, "certificate", None)
+    if cert is not None:
+        lines.extend(cert.lines())
+    rounds = getattr(result, "certification_rounds", [])
+    if len(rounds) > 1:
+        lines.append(f"  certifications: {len(rounds)} ({sum(r['status'] == 'counterexample' for r in rounds)} "
+                     "counterexamples entered the exchange)")
+    lines.append(f"verdict level: {_LEVELS[result.report.verdict_level]} (status {result.status})")
     lines.append(f"solve time {result.solve_seconds:.2f} s, {len(result.rounds)} rounds, "
                  f"last NLP {result.nlp.get('variables', 0)} variables x {result.nlp.get('constraints', 0)} "
                  f"constraints, {result.nlp.get('ipopt_iterations', 0)} Ipopt iterations")

@@ -22,8 +22,9 @@ def test_example_runs(path):
     assert proc.stdout.strip()
     if os.path.basename(path) == "custom_problem.py":
         # the optimum is verified, the hand design (hf gain 40) is not; the margins agree with python-control
-        assert "optimum (verified by the checker)" in proc.stdout
-        assert "VERIFIED on the dense range" in proc.stdout
+        # the verdict names its level: verified on sampled members, not certified
+        assert "optimum (verified on" in proc.stdout and "sampled members by the checker; not certified)" in proc.stdout
+        assert "over the dense range with closed-loop stability (sampled, not certified)" in proc.stdout
         line = next(l for l in proc.stdout.splitlines() if "python-control phase margin" in l)
         pc = float(line.split("python-control phase margin ")[1].split()[0])
         ours = float(line.split("(qftopt: ")[1].split()[0])

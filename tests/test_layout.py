@@ -24,7 +24,8 @@ ALLOWED = {
     "evaluate": BASE | {"expressions", "spec"},
     "verify": BASE | {"expressions", "spec", "evaluate"},
     "certify": BASE | {"expressions", "spec", "evaluate", "verify"},
-    "synthesis": BASE | {"expressions", "spec", "evaluate", "verify"},
+    # certified synthesis (qftopt/synthesis/certified.py) asks the certifier, as the rounds ask the checker
+    "synthesis": BASE | {"expressions", "spec", "evaluate", "verify", "certify"},
     "views": BASE | {"expressions", "spec", "evaluate", "verify"},
     "simulate": BASE | {"expressions", "spec", "evaluate", "verify", "views", "models"},
     "report": BASE | {"expressions", "spec", "evaluate", "verify", "views", "models", "simulate"},

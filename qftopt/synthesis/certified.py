@@ -29,6 +29,24 @@ from qftopt.spec import members as mem
 CERTIFY_ROUNDS = 10
 """Certifications of one run at most (each counterexample costs a re-solve and a certification)."""
 
+BACKOFF_TOLERANCES = 2.0
+"""Certified synthesis asks every sample this many checker tolerances of margin beyond the
+spec: a sampled optimum sits at the tolerance (the paper's at −0.003 dB against −0.01 dB),
+where the proven bound would have to come within a few thousandths of a dB of the true worst
+margin; the back-off leaves the proof room. It doubles after an undecided certification whose
+bound stops below −tolerance with no counterexample."""
+
+
+def prepare(run) -> None:
+    """Set the samples' back-off before the first solve of a certified synthesis."""
+    _set_backoff(run, BACKOFF_TOLERANCES * run.spec.check.tolerance_db)
+
+
+def _set_backoff(run, value: float) -> None:
+    samples = run.solver.samples
+    samples.backoff_db = value
+    samples._rebuild()
+
 
 def certify_result(run, result):
     """Certify ``result`` (a :class:`~qftopt.synthesis.rounds.Result` of ``run``), re-solving
@@ -64,6 +82,17 @@ def certify_result(run, result):
                                nlp_constraints=solver.last_size.get("constraints", 0),
                                worst_margin_db=result.report.worst_margin_db,
                                members_checked=result.report.members_checked, seconds=time.perf_counter() - t0))
+        if (cert.status == "undecided" and len(history) < CERTIFY_ROUNDS
+                and _tighter_helps(cert, settings, spent, solver)):
+            _set_backoff(run, 2.0 * solver.samples.backoff_db)
+            x = run._minimize(solver.scaling.to_x(result.design), local=True)
+            if x is None:
+                break
+            result = run._result(x, "not_verified", "", None)
+            if result.status != "verified":
+                return _finish(run, result, None, history, result.status,
+                               result.message + f"; certification stopped after {len(history)} certifications")
+            continue
         if cert.status != "counterexample":
             break
         out_of_budget = spent >= settings.max_seconds or solver.time_left() <= 0
@@ -79,10 +108,12 @@ def certify_result(run, result):
         if result.status != "verified":
             return _finish(run, result, None, history, result.status,
                            result.message + f"; certification stopped after {len(history)} counterexamples")
+    backoff = solver.samples.backoff_db
+    room = f"; every sample asked {backoff:.3g} dB beyond the specs, room for the proof" if backoff else ""
     if cert.status == "certified":
         message = (f"certified: every spec's proven worst margin ≥ {cert.worst_margin_lower_bound_db:+.3f} dB over the "
                    "whole parameter box and frequency range, every closed loop robustly stable "
-                   f"({len(history)} certifications, {sum(h['boxes'] for h in history)} boxes, {spent:.1f} s)")
+                   f"({len(history)} certifications, {sum(h['boxes'] for h in history)} boxes, {spent:.1f} s){room}")
         return _finish(run, result, cert, history, "certified", message)
     left = [f"{name} ≥ {_fmt(s['lower_bound_db'])} dB" for name, s in cert.specs.items() if s["status"] != "certified"]
     if cert.stability["status"] != "certified":
@@ -90,8 +121,18 @@ def certify_result(run, result):
     message = (f"verified on {result.report.members_checked} sampled members; certification undecided after "
                f"{cert.boxes} boxes and {cert.seconds:.1f} s ({spent:.1f} s over {len(history)} certifications): "
                f"{'; '.join(left) or 'a part cannot be certified'}, {cert.undecided_fraction:.2e} of the volume "
-               "open; raise certify.max_seconds or certify.max_boxes")
+               f"open; raise certify.max_seconds or certify.max_boxes{room}")
     return _finish(run, result, cert, history, "undecided", message)
+
+
+def _tighter_helps(cert, settings, spent: float, solver) -> bool:
+    """An undecided certificate whose margin bounds stop below −tolerance with the budget left:
+    a design with more margin can be proved."""
+    if spent >= settings.max_seconds or solver.time_left() <= 0 or cert.stability["status"] != "certified":
+        return False
+    tol = cert.tolerance_db
+    return any(s["status"] == "undecided" and not s.get("reason") and s["lower_bound_db"] is not None
+               and s["lower_bound_db"] < -tol for s in cert.specs.values())
 
 
 def _finish(run, result, cert, history: list, status: str, message: str):

@@ -6,11 +6,14 @@ and frequency range. A counterexample (a member and a frequency where a spec fai
 unstable member) enters the exchange as samples: the member on every spec's frequencies (so
 its stability rows too) and the frequency for every member of the failing spec. The problem is
 then re-solved from the current design, judged again by the sampled checker, and certified
-again, until
+again. A spec left undecided with its proven bound below −tolerance gets room instead: its
+samples ask a little margin beyond the spec (:data:`BACKOFF_TOLERANCES`), and the problem is
+re-solved the same way. This goes on until
 
 - the certifier proves the design (status ``certified``);
 - its budget (the spec's ``certify:`` section: ``max_seconds`` over every certification of
-  the run, ``max_boxes`` per certification) runs out first (``undecided``, with the proven
+  the run, the first one at most :data:`FIRST_SLICE` of it, ``max_boxes`` per certification)
+  runs out first (``undecided``, with the proven
   bound and what is left open);
 - the re-solve finds no design that meets the samples, or :data:`CERTIFY_ROUNDS`
   certifications all end in a counterexample (``not_found``, with the last counterexample).
@@ -29,23 +32,26 @@ from qftopt.spec import members as mem
 CERTIFY_ROUNDS = 10
 """Certifications of one run at most (each counterexample costs a re-solve and a certification)."""
 
-BACKOFF_TOLERANCES = 2.0
-"""Certified synthesis asks every sample this many checker tolerances of margin beyond the
-spec: a sampled optimum sits at the tolerance (the paper's at −0.003 dB against −0.01 dB),
-where the proven bound would have to come within a few thousandths of a dB of the true worst
-margin; the back-off leaves the proof room. It doubles after an undecided certification whose
-bound stops below −tolerance with no counterexample."""
+BACKOFF_TOLERANCES = 0.5
+"""A spec that the certifier leaves undecided with its proven bound below −tolerance (and no
+counterexample) gets room for the proof: its samples ask this many checker tolerances of
+margin beyond the spec, doubled at each such certification. A sampled optimum sits at the
+tolerance (the paper's at −0.003 dB against −0.01 dB), where the bound would have to come
+within thousandths of a dB of the true worst margin."""
+
+FIRST_SLICE = 0.5
+"""The first certification may use this fraction of ``certify.max_seconds``; a later one the rest."""
 
 
-def prepare(run) -> None:
-    """Set the samples' back-off before the first solve of a certified synthesis."""
-    _set_backoff(run, BACKOFF_TOLERANCES * run.spec.check.tolerance_db)
-
-
-def _set_backoff(run, value: float) -> None:
-    samples = run.solver.samples
-    samples.backoff_db = value
+def _back_off(run, names: list) -> dict:
+    """More room in the named specs' samples (see :data:`BACKOFF_TOLERANCES`); index → dB."""
+    samples, tol = run.solver.samples, run.spec.check.tolerance_db
+    for k, item in enumerate(run.spec.specs):
+        if item.name in names:
+            old = samples.backoff_db.get(k, 0.0)
+            samples.backoff_db[k] = 2.0 * old if old else BACKOFF_TOLERANCES * tol
     samples._rebuild()
+    return dict(samples.backoff_db)
 
 
 def certify_result(run, result):
@@ -67,7 +73,8 @@ def certify_result(run, result):
     spent = 0.0
     while True:
         t0 = time.perf_counter()
-        budget = dataclasses.replace(settings, max_seconds=max(settings.max_seconds - spent, 1e-3))
+        left = settings.max_seconds - spent
+        budget = dataclasses.replace(settings, max_seconds=max(FIRST_SLICE * left if not history else left, 1e-3))
         cert = certify(spec, result.design, budget, tolerance_db=result.report.tolerance_db)
         spent += cert.seconds
         if cert.status == "certified" and not result.report.verified:  # never over a failing sampled member
@@ -82,12 +89,14 @@ def certify_result(run, result):
                                nlp_constraints=solver.last_size.get("constraints", 0),
                                worst_margin_db=result.report.worst_margin_db,
                                members_checked=result.report.members_checked, seconds=time.perf_counter() - t0))
-        if (cert.status == "undecided" and len(history) < CERTIFY_ROUNDS
-                and _tighter_helps(cert, settings, spent, solver)):
-            _set_backoff(run, 2.0 * solver.samples.backoff_db)
+        tighter = _tighter(cert, settings, spent, solver) if cert.status == "undecided" else []
+        if tighter and len(history) < CERTIFY_ROUNDS:
+            entry["backoff_db"] = {run.spec.specs[k].name: v for k, v in _back_off(run, tighter).items()}
             x = run._minimize(solver.scaling.to_x(result.design), local=True)
             if x is None:
-                break
+                return _finish(run, result, cert, history, "undecided",
+                               f"no design meets the samples with room for the proof of {', '.join(tighter)}; "
+                               f"the last certificate: {_undecided(cert)}")
             result = run._result(x, "not_verified", "", None)
             if result.status != "verified":
                 return _finish(run, result, None, history, result.status,
@@ -109,30 +118,37 @@ def certify_result(run, result):
             return _finish(run, result, None, history, result.status,
                            result.message + f"; certification stopped after {len(history)} counterexamples")
     backoff = solver.samples.backoff_db
-    room = f"; every sample asked {backoff:.3g} dB beyond the specs, room for the proof" if backoff else ""
+    room = ("; room for the proof: " + ", ".join(f"{spec.specs[k].name} samples asked {v:.3g} dB beyond the spec"
+                                                  for k, v in sorted(backoff.items()))) if backoff else ""
     if cert.status == "certified":
         message = (f"certified: every spec's proven worst margin ≥ {cert.worst_margin_lower_bound_db:+.3f} dB over the "
                    "whole parameter box and frequency range, every closed loop robustly stable "
                    f"({len(history)} certifications, {sum(h['boxes'] for h in history)} boxes, {spent:.1f} s){room}")
         return _finish(run, result, cert, history, "certified", message)
-    left = [f"{name} ≥ {_fmt(s['lower_bound_db'])} dB" for name, s in cert.specs.items() if s["status"] != "certified"]
-    if cert.stability["status"] != "certified":
-        left.append(f"stability {cert.stability['status']}")
-    message = (f"verified on {result.report.members_checked} sampled members; certification undecided after "
-               f"{cert.boxes} boxes and {cert.seconds:.1f} s ({spent:.1f} s over {len(history)} certifications): "
-               f"{'; '.join(left) or 'a part cannot be certified'}, {cert.undecided_fraction:.2e} of the volume "
-               f"open; raise certify.max_seconds or certify.max_boxes{room}")
+    message = (f"verified on {result.report.members_checked} sampled members; certification undecided "
+               f"({spent:.1f} s over {len(history)} certifications): {_undecided(cert)}; raise certify.max_seconds "
+               f"or certify.max_boxes{room}")
     return _finish(run, result, cert, history, "undecided", message)
 
 
-def _tighter_helps(cert, settings, spent: float, solver) -> bool:
-    """An undecided certificate whose margin bounds stop below −tolerance with the budget left:
-    a design with more margin can be proved."""
-    if spent >= settings.max_seconds or solver.time_left() <= 0 or cert.stability["status"] != "certified":
-        return False
+def _undecided(cert) -> str:
+    """What an undecided certificate left open, with numbers."""
+    left = [f"{name} proven ≥ {_fmt(s['lower_bound_db'])} dB" + (f" ({s['reason']})" if s.get("reason") else "")
+            for name, s in cert.specs.items() if s["status"] != "certified"]
+    if cert.stability["status"] != "certified":
+        left.append(f"stability {cert.stability['status']}")
+    return (f"{'; '.join(left) or 'a part cannot be certified'} after {cert.boxes} boxes and {cert.seconds:.1f} s, "
+            f"{cert.undecided_fraction:.2e} of the volume open")
+
+
+def _tighter(cert, settings, spent: float, solver) -> list:
+    """The specs an undecided certificate leaves with a bound below −tolerance (none proven,
+    or a lower one) and no reason, while the budget lasts: with more margin they can be proved."""
+    if spent >= settings.max_seconds or solver.time_left() <= 0 or cert.stability["status"] == "counterexample":
+        return []
     tol = cert.tolerance_db
-    return any(s["status"] == "undecided" and not s.get("reason") and s["lower_bound_db"] is not None
-               and s["lower_bound_db"] < -tol for s in cert.specs.values())
+    return [name for name, s in cert.specs.items() if s["status"] == "undecided" and not s.get("reason")
+            and (s["lower_bound_db"] is None or s["lower_bound_db"] < -tol)]
 
 
 def _finish(run, result, cert, history: list, status: str, message: str):

@@ -281,8 +281,9 @@ class _Samples:
     """The sampled problem: members × per-spec frequencies, with data for every candidate.
 
     ``frozen`` (per spec): the frequencies stay as given (design mode, a spec with
-    ``design_frequencies``); members are still exchanged. ``backoff_db``: every sample asks
-    this much margin (dB) beyond the spec (certified synthesis: room for the proof).
+    ``design_frequencies``); members are still exchanged. ``backoff_db`` (spec index → dB):
+    that spec's samples ask this much margin beyond the spec (certified synthesis: room for
+    the proof).
     """
 
     def __init__(self, spec: Spec, scaling: Scaling, family: mem.Family, omegas: list, frozen: list):
@@ -293,15 +294,16 @@ class _Samples:
         self.family = family
         self.omegas = [np.unique(w) for w in omegas]
         self.sets: list[SampleSet] = []
-        self.backoff_db = 0.0
+        self.backoff_db: dict = {}
         self._rebuild()
 
     def _rebuild(self) -> None:
-        def bound(m, w):  # the margin asked: bound − |f| (upper, spread), |f| − bound (lower)
-            return m.bound_db(w) + (self.backoff_db if m.item.kind == "lower" else -self.backoff_db)
+        def bound(k, m, w):  # the margin asked: bound − |f| (upper, spread), |f| − bound (lower)
+            b = self.backoff_db.get(k, 0.0)
+            return m.bound_db(w) + (b if m.item.kind == "lower" else -b)
 
-        self.sets = [SampleSet(m, w, len(self.family), m.data(self.family, w), bound(m, w), self.family)
-                     for m, w in zip(self.models, self.omegas)]
+        self.sets = [SampleSet(m, w, len(self.family), m.data(self.family, w), bound(k, m, w), self.family)
+                     for k, (m, w) in enumerate(zip(self.models, self.omegas))]
 
     @property
     def candidates(self) -> int:
@@ -878,13 +880,11 @@ class _Run:
             self.opts.progress(entry)
 
     def run(self) -> Result:
-        if self.opts.certify:
-            from qftopt.synthesis.certified import certify_result, prepare
-
-            prepare(self)
         with single_blas_thread():  # the worker process inherits the limit at the fork
             result = self._run()
         if self.opts.certify:
+            from qftopt.synthesis.certified import certify_result
+
             result = certify_result(self, result)
         return result
 

@@ -3,13 +3,17 @@ fallback, and certified synthesis."""
 
 import copy
 import dataclasses
+import json
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 import qftopt
 from qftopt.spec.format import CertifySettings
+from qftopt.synthesis.certified import decision_settings
 from qftopt.verify import check as check_module
 from qftopt.verify.instability import ORIGIN
 
@@ -123,16 +127,34 @@ def test_a_quick_check_never_ends_as_the_verdict():
     assert r.report.instability_search["searched"]  # off in the quick checks
 
 
-@pytest.mark.slow
 def test_certified_synthesis_agrees_with_the_certifier_on_its_answer():
     spec = qftopt.load_spec(copy.deepcopy(SERVO))
     settings = CertifySettings(executor="serial", max_seconds=300)
     r = qftopt.solve(spec, certify=True, certify_settings=settings)
     assert r.status == "certified" and r.verdict_level == "certified"
     assert r.certificate.status == "certified" and r.certification_rounds[-1]["status"] == "certified"
-    again = qftopt.check(spec, r.design, certify=True, certify_settings=settings)
+    # the same decision the synthesis asks of the certifier (boxes leave at −tolerance)
+    again = qftopt.check(spec, r.design, certify=True, certify_settings=decision_settings(settings))
     a, b = r.certificate.to_dict(), again.certificate.to_dict()
     for d in (a, b):
         d.pop("seconds")
     assert a == b
     assert r.to_dict()["certificate"]["status"] == "certified"
+
+
+def test_the_check_json_names_the_level_the_seed_and_the_members(tmp_path):
+    import yaml
+
+    path = tmp_path / "servo.yaml"
+    path.write_text(yaml.safe_dump(SERVO))
+    out = tmp_path / "report.json"
+    proc = subprocess.run([sys.executable, "-m", "qftopt.cli", "check", str(path), "--design", "guess", "--json",
+                           str(out)], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    data = json.loads(out.read_text())
+    assert data["verdict_level"] in ("sampled", "design_frequencies", "none")
+    assert (proc.returncode == 0) == (data["verdict_level"] == "sampled")
+    assert data["seed"] == 0 and data["random_members"] == 300
+    assert data["members_checked"] >= 300
+    assert set(data["instability_search"]) >= {"searched", "starts", "max_real_pole", "unstable_found"}
+    assert data["evaluation"]["direct"] == []
+    assert f"on {data['members_checked']} sampled members" in proc.stdout

@@ -43,6 +43,13 @@ FIRST_SLICE = 0.5
 """The first certification may use this fraction of ``certify.max_seconds``; a later one the rest."""
 
 
+def decision_settings(settings):
+    """The certifier's settings for a decision rather than a tight bound: a box leaves the
+    queue once its proven bound is at least −tolerance (``gap_db`` infinite), so the budget goes
+    only to the boxes that could still hold a counterexample."""
+    return dataclasses.replace(settings, gap_db=math.inf)
+
+
 def _back_off(run, names: list) -> dict:
     """More room in the named specs' samples (see :data:`BACKOFF_TOLERANCES`); index → dB."""
     samples, tol = run.solver.samples, run.spec.check.tolerance_db
@@ -64,7 +71,7 @@ def certify_result(run, result):
     from qftopt.certify import certify
 
     spec, opts, solver = run.spec, run.opts, run.solver
-    settings = opts.certify_settings or spec.certify
+    settings = decision_settings(opts.certify_settings or spec.certify)
     if result.status != "verified":
         result.message = (result.message + "; " if result.message else "") + \
             "not certified: the sampled checker does not verify the design"

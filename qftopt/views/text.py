@@ -169,6 +169,16 @@ def objective_unit(spec: Spec) -> str:
 def format_round(spec: Spec, entry: dict) -> str:
     """One progress line of ``qftopt solve``."""
     unit = objective_unit(spec)
+    if entry["mode"] == "certify":
+        bound = entry.get("worst_margin_lower_bound_db")
+        cx = entry.get("counterexample")
+        what = ""
+        if cx is not None:
+            what = (f"; counterexample {cx['spec']} {cx['margin_db']:+.3f} dB at {cx['omega']:.4g} rad/s"
+                    if cx.get("margin_db") is not None else f"; unstable member, pole real part {cx['pole_real']:+.4g} 1/s")
+        return (f"certify {entry['round']:>2}: objective {spec.objective_text} = {fmt_value(entry['objective'], unit)}, "
+                f"{entry['status']}, proven worst margin ≥ {'none' if bound is None else f'{bound:+.3f} dB'}, "
+                f"{entry['boxes']} boxes, {entry['seconds']:.1f} s{what}")
     return (f"round {entry['round']:>2} [{entry['mode']}]: {entry['samples']} samples, "
             f"{entry['nlp_constraints']} in the NLP, objective {spec.objective_text} = "
             f"{fmt_value(entry['objective'], unit)}, checker worst margin {entry['worst_margin_db']:+.3f} dB "

@@ -158,3 +158,28 @@ def test_the_check_json_names_the_level_the_seed_and_the_members(tmp_path):
     assert set(data["instability_search"]) >= {"searched", "starts", "max_real_pole", "unstable_found"}
     assert data["evaluation"]["direct"] == []
     assert f"on {data['members_checked']} sampled members" in proc.stdout
+
+
+def test_solve_certify_on_the_command_line_exits_0_only_when_certified(tmp_path):
+    import yaml
+
+    path = tmp_path / "servo.yaml"
+    path.write_text(yaml.safe_dump(dict(SERVO, certify={"executor": "serial", "max_seconds": 300})))
+    out = tmp_path / "result.json"
+    proc = subprocess.run([sys.executable, "-m", "qftopt.cli", "solve", str(path), "--certify", "--quiet", "--json",
+                           str(out)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    data = json.loads(out.read_text())
+    assert data["status"] == "certified" and proc.returncode == 0, proc.stdout[-2000:]
+    assert data["verdict_level"] == "certified" and data["certificate"]["status"] == "certified"
+    assert data["certification_rounds"][-1]["status"] == "certified"
+    assert "verdict level: certified" in proc.stdout
+
+
+def test_solve_certify_does_not_apply_to_design_mode(tmp_path):
+    import yaml
+
+    path = tmp_path / "servo.yaml"
+    path.write_text(yaml.safe_dump(SERVO))
+    proc = subprocess.run([sys.executable, "-m", "qftopt.cli", "solve", str(path), "--certify", "--mode", "design"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == 2 and "--certify" in proc.stderr and "Traceback" not in proc.stderr

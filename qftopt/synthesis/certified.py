@@ -13,8 +13,8 @@ re-solved the same way. This goes on until
 - the certifier proves the design (status ``certified``);
 - its budget (the spec's ``certify:`` section: ``max_seconds`` over every certification of
   the run, the first one at most :data:`FIRST_SLICE` of it, ``max_boxes`` per certification)
-  runs out first (``undecided``, with the proven
-  bound and what is left open);
+  runs out first (``undecided``, with the proven bound and what is left open, on the
+  cheapest design left undecided: room that did not lead to a proof is given back);
 - the re-solve finds no design that meets the samples, or :data:`CERTIFY_ROUNDS`
   certifications all end in a counterexample (``not_found``, with the last counterexample).
 """
@@ -77,6 +77,7 @@ def certify_result(run, result):
             "not certified: the sampled checker does not verify the design"
         return result
     history: list = []
+    undecided: list = []  # (objective, result, certificate) of each undecided certification
     spent = 0.0
     while True:
         t0 = time.perf_counter()
@@ -96,14 +97,17 @@ def certify_result(run, result):
                                nlp_constraints=solver.last_size.get("constraints", 0),
                                worst_margin_db=result.report.worst_margin_db,
                                members_checked=result.report.members_checked, seconds=time.perf_counter() - t0))
+        if cert.status == "undecided":
+            undecided.append((result.objective, len(undecided), result, cert))
         tighter = _tighter(cert, settings, spent, solver) if cert.status == "undecided" else []
         if tighter and len(history) < CERTIFY_ROUNDS:
             entry["backoff_db"] = {run.spec.specs[k].name: v for k, v in _back_off(run, tighter).items()}
             x = run._minimize(solver.scaling.to_x(result.design), local=True)
             if x is None:
+                _, _, result, cert = min(undecided, key=lambda u: u[:2])
                 return _finish(run, result, cert, history, "undecided",
                                f"no design meets the samples with room for the proof of {', '.join(tighter)}; "
-                               f"the last certificate: {_undecided(cert)}")
+                               f"undecided on the cheapest verified design: {_undecided(cert)}")
             result = run._result(x, "not_verified", "", None)
             if result.status != "verified":
                 return _finish(run, result, None, history, result.status,
@@ -132,6 +136,8 @@ def certify_result(run, result):
                    "whole parameter box and frequency range, every closed loop robustly stable "
                    f"({len(history)} certifications, {sum(h['boxes'] for h in history)} boxes, {spent:.1f} s){room}")
         return _finish(run, result, cert, history, "certified", message)
+    # room for the proof that did not lead to one: the cheapest design left undecided is the answer
+    _, _, result, cert = min(undecided, key=lambda u: u[:2])
     message = (f"verified on {result.report.members_checked} sampled members; certification undecided "
                f"({spent:.1f} s over {len(history)} certifications): {_undecided(cert)}; raise certify.max_seconds "
                f"or certify.max_boxes{room}")

@@ -157,5 +157,6 @@ def test_the_json_is_written_before_the_views(toolbox_partial, tmp_path, monkeyp
     # the dense-mode optimum of toolbox-1: C_k = 1645.93 (docs/literature.md, qftopt.solve of the
     # file); rel 1e-3: Ipopt's convergence
     assert data["status"] == "verified" and data["objective"] == pytest.approx(1645.93, rel=1e-3)
-    assert "optimum (verified by the checker)" in text.out  # the text came first too
+    # the text came first too (its head names the verdict level: sampled members, not certified)
+    assert "optimum (verified on" in text.out and "sampled members by the checker; not certified)" in text.out
     assert data["at_box_limits"] == []

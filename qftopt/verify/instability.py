@@ -35,6 +35,9 @@ ITERATIONS = 25
 STEP = 1e-6
 """Forward-difference step in unit box coordinates."""
 
+DISTINCT = 1e-4
+"""Members the search ends on closer than this (unit box coordinates) count as one."""
+
 ORIGIN = "instability search"
 """The ``origin`` of the members the search adds."""
 
@@ -141,7 +144,7 @@ def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tf
         x = np.clip(res.x, 0.0, 1.0)
         reached = float(values(x[None, :])[0])
         best = max(best, reached)
-        if reached >= 0 and not any(s == scenario and np.allclose(x, y, rtol=0, atol=1e-9) for s, y in found):
+        if reached >= 0 and not any(s == scenario and np.allclose(x, y, rtol=0, atol=DISTINCT) for s, y in found):
             found.append((scenario, x))
             out.members.append(mem.from_unit(spec, scenario, x[None, :], ORIGIN))
     out.max_real_pole = best

@@ -115,11 +115,12 @@ def test_the_final_verdict_is_drawn_with_a_seed_the_exchange_never_used(servo_re
     assert d["certificate"] is None
 
 
-def test_a_quick_check_never_ends_as_the_verdict():
-    """Five random members per scenario: the quick check draws as many as the verdict, and with
-    the design members it checks more members than the random-member total."""
+@pytest.mark.parametrize("random_members", [5, 0])
+def test_a_quick_check_never_ends_as_the_verdict(random_members):
+    """Five (or no) random members per scenario: the quick check draws as many as the verdict,
+    and with the design members it checks at least the random-member total."""
     data = copy.deepcopy(SERVO)
-    data["check"] = {"random_members": 5}
+    data["check"] = {"random_members": random_members}
     spec = qftopt.load_spec(data)
     r = qftopt.solve(spec)
     assert r.status == "verified"

@@ -838,17 +838,17 @@ class _Run:
         # passing one is a verdict on members the optimizer never saw.
         self.used_seeds = {s.seed}
         self.verdict_seed = s.seed + 1
+        self.verdicts: list = []  # the reports made with the verdict's settings
 
     def _verdict_settings(self) -> CheckSettings:
         """The spec's checker settings with a seed whose members never entered the exchange."""
         return dataclasses.replace(self.spec.check, seed=self.verdict_seed)
 
     def _is_verdict(self, report: CheckReport) -> bool:
-        """``report`` is a full check (the spec's settings) on members the exchange never used."""
-        s = self.spec.check
-        full = report.random_members == (s.random_members if self.spec.uncertain else 0)
-        return full and (report.seed not in self.used_seeds or not report.random_members) and \
-            report.members_checked >= _full_members(self.spec)
+        """``report`` is a full check (the spec's settings, :meth:`_verdict_settings`) on members
+        the exchange never used."""
+        return any(r is report for r in self.verdicts) and (report.seed not in self.used_seeds
+                                                             or not report.random_members)
 
     def _add_critical(self, report: CheckReport, threshold_db: float) -> int:
         """The solver's :meth:`_Solver.add_critical`; the report's seed is used from then on."""
@@ -999,6 +999,8 @@ class _Run:
             t_start = time.perf_counter()
             settings = self._verdict_settings() if final else self.quick
             report = check(self.spec, self.solver.scaling.to_design(x), settings)
+            if final:
+                self.verdicts.append(report)
             self._progress(x, report, "minimize", t_start)
             self.report = report
             if _goal_met(report, self.opts.mode):
@@ -1070,6 +1072,7 @@ class _Run:
                 or (spec.check.loop_margins and getattr(spec, "loop_text", None) and report.margins is None)):
             # the reported verdict: the spec's own checker settings, on members the exchange never used
             report = check(spec, design, self._verdict_settings())
+            self.verdicts.append(report)
         reports = self._references.result()
         refs = {name: (reports[name], float(solver.objective(solver.scaling.to_x(d))))
                 for name, d in spec.reference_designs.items()}

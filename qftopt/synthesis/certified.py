@@ -44,9 +44,19 @@ FIRST_SLICE = 0.5
 
 
 def decision_settings(settings):
-    """The certifier's settings for a decision rather than a tight bound: a box leaves the
-    queue once its proven bound is at least −tolerance (``gap_db`` infinite), so the budget goes
-    only to the boxes that could still hold a counterexample."""
+    """The certifier's settings for a decision rather than a tight bound.
+
+    Parameters
+    ----------
+    settings : CertifySettings
+
+    Returns
+    -------
+    CertifySettings
+        ``settings`` with ``gap_db`` infinite: a box leaves the queue once its proven bound is
+        at least −tolerance, so the budget goes only to the boxes that could still hold a
+        counterexample.
+    """
     return dataclasses.replace(settings, gap_db=math.inf)
 
 
@@ -62,11 +72,19 @@ def _back_off(run, names: list) -> dict:
 
 
 def certify_result(run, result):
-    """Certify ``result`` (a :class:`~qftopt.synthesis.rounds.Result` of ``run``), re-solving
-    on counterexamples; returns the final Result with its ``certificate``.
+    """Certify a verified optimum, re-solving on counterexamples.
 
-    ``run`` is the :class:`~qftopt.synthesis.rounds._Run` that produced ``result`` (its
-    samples and solver state carry over to the re-solves).
+    Parameters
+    ----------
+    run : qftopt.synthesis.rounds._Run
+        The run that produced ``result``; its samples and solver state carry over to the
+        re-solves.
+    result : qftopt.synthesis.rounds.Result
+
+    Returns
+    -------
+    Result
+        The final answer, with ``certificate`` and ``certification_rounds``.
     """
     from qftopt.certify import certify
 
@@ -77,7 +95,7 @@ def certify_result(run, result):
             "not certified: the sampled checker does not verify the design"
         return result
     history: list = []
-    undecided: list = []  # (objective, result, certificate) of each undecided certification
+    undecided: list = []  # (objective, order, result, certificate) of each undecided certification
     spent = 0.0
     while True:
         t0 = time.perf_counter()

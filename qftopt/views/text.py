@@ -57,10 +57,17 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if title:
         lines.append(title)
     lines.append(f"  design: {format_design(spec, report.design)}")
+    rnd = getattr(report, "random_members", 0)
+    drawn = f" ({rnd} random per scenario, seed {report.seed})" if rnd else ""
     lines.append(
-        f"  checked {report.members_checked} members on {report.grid_points} dense grid points, "
+        f"  checked {report.members_checked} members{drawn} on {report.grid_points} dense grid points, "
         f"tolerance {report.tolerance_db:g} dB"
     )
+    evaluation = getattr(report, "evaluation", None) or {}
+    if evaluation.get("direct"):
+        lines.append(f"  evaluation: the zero/pole/gain forms of {', '.join(evaluation['direct'])} disagree with the "
+                     f"direct evaluation by up to {evaluation['zpk_gap_db']:.3g} dB: direct values on the grid, in "
+                     "the refinement and at the design frequencies")
     if spec.measured:
         lines.append(f"  family: {len(spec.measured_labels)} measured plants ({', '.join(spec.measured_labels[:6])}"
                      f"{', ...' if len(spec.measured_labels) > 6 else ''}) x the parametric members; measured blocks "
@@ -102,6 +109,14 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
             else:
                 what = f"{u['rhp_zeros']} zeros of 1 + L in the right half plane"
             lines.append(f"    {u['function']}: {what} for {format_member(spec, u['member'])}")
+    search = getattr(report, "instability_search", None) or {}
+    if search.get("searched"):
+        found = (f"{search['unstable_found']} unstable members found (judged above)" if search["unstable_found"]
+                 else "no unstable member found")
+        lines.append(f"  instability search from the {search['starts']} least stable sampled members: largest "
+                     f"closed-loop pole real part reached {search['max_real_pole']:.4g} 1/s; {found}")
+    elif search.get("reason") and spec.uncertain:
+        lines.append(f"  instability search: not run ({search['reason']})")
     if method == "nyquist":
         if not st.nyquist_agrees:
             lines.append(f"  WARNING: the Nyquist count is not an integer for {len(st.disagreements)}+ members")
@@ -123,8 +138,26 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if report.design_frequency_verdict and not report.verified:
         lines.append("  passes at the design frequencies but NOT on the dense range with stability: "
                      + report.verdict_summary.split(": ", 1)[-1])
-    lines.append(f"  verdict: {'VERIFIED' if report.verified else 'NOT VERIFIED'} (dense range + closed-loop stability)")
+    lines.append(f"  verdict: {verdict_line(report)}")
     return "\n".join(lines)
+
+
+_LEVELS = {"certified": "certified (a proof over the whole parameter box and frequency range)",
+           "sampled": "verified on sampled members (not certified: solve --certify proves it)",
+           "design_frequencies": "met at the design frequencies only",
+           "none": "not verified"}
+
+
+def verdict_line(report: CheckReport) -> str:
+    """The verdict and its level: certified, verified on N sampled members, or not verified."""
+    level = getattr(report, "verdict_level", "sampled" if report.verified else "none")
+    if level == "certified":
+        return (f"CERTIFIED (proof over the whole parameter box and frequency range); VERIFIED on "
+                f"{report.members_checked} sampled members (dense range + closed-loop stability)")
+    if report.verified:
+        return (f"VERIFIED on {report.members_checked} sampled members (dense range + closed-loop stability; "
+                "sampled, not certified: --certify proves it over the whole box)")
+    return f"NOT VERIFIED on {report.members_checked} sampled members (dense range + closed-loop stability)"
 
 
 def objective_unit(spec: Spec) -> str:
@@ -136,6 +169,16 @@ def objective_unit(spec: Spec) -> str:
 def format_round(spec: Spec, entry: dict) -> str:
     """One progress line of ``qftopt solve``."""
     unit = objective_unit(spec)
+    if entry["mode"] == "certify":
+        bound = entry.get("worst_margin_lower_bound_db")
+        cx = entry.get("counterexample")
+        what = ""
+        if cx is not None:
+            what = (f"; counterexample {cx['spec']} {cx['margin_db']:+.3f} dB at {cx['omega']:.4g} rad/s"
+                    if cx.get("margin_db") is not None else f"; unstable member, pole real part {cx['pole_real']:+.4g} 1/s")
+        return (f"certify {entry['round']:>2}: objective {spec.objective_text} = {fmt_value(entry['objective'], unit)}, "
+                f"{entry['status']}, proven worst margin ≥ {'none' if bound is None else f'{bound:+.3f} dB'}, "
+                f"{entry['boxes']} boxes, {entry['seconds']:.1f} s{what}")
     return (f"round {entry['round']:>2} [{entry['mode']}]: {entry['samples']} samples, "
             f"{entry['nlp_constraints']} in the NLP, objective {spec.objective_text} = "
             f"{fmt_value(entry['objective'], unit)}, checker worst margin {entry['worst_margin_db']:+.3f} dB "
@@ -157,8 +200,11 @@ def format_solve(spec: Spec, result) -> str:
             lines.append(f"  binding: {b['label']} {b['spec']} {b['margin_db']:+.3f} dB at {b['omega']:.4g} rad/s, {where}")
         lines.append("least-violation design:")
     else:
-        if result.verified:
-            head = "optimum (verified by the checker)"
+        if result.status == "certified":
+            head = "optimum (CERTIFIED over the whole parameter box and frequency range)"
+        elif result.verified:
+            head = (f"optimum (verified on {result.report.members_checked} sampled members by the checker"
+                    + ("; not certified" if getattr(result, "certificate", None) is None else "") + ")")
         elif result.status == "met_at_design_frequencies":
             head = "optimum of the design-frequency problem (met at the design frequencies and stable, by the checker)"
         else:
@@ -183,6 +229,14 @@ def format_solve(spec: Spec, result) -> str:
     for n, obj, rep in rows:
         lines.append(f"  {n:<20} {fmt_value(obj, unit):>16}  {rep.worst_margin_db:>+10.3f} dB  "
                      f"{'VERIFIED' if rep.verified else 'not verified'}{'' if rep.stable else ' (UNSTABLE)'}")
+    cert = getattr(result, "certificate", None)
+    if cert is not None:
+        lines.extend(cert.lines())
+    rounds = getattr(result, "certification_rounds", [])
+    if len(rounds) > 1:
+        lines.append(f"  certifications: {len(rounds)} ({sum(r['status'] == 'counterexample' for r in rounds)} "
+                     "counterexamples entered the exchange)")
+    lines.append(f"verdict level: {_LEVELS[result.report.verdict_level]} (status {result.status})")
     lines.append(f"solve time {result.solve_seconds:.2f} s, {len(result.rounds)} rounds, "
                  f"last NLP {result.nlp.get('variables', 0)} variables x {result.nlp.get('constraints', 0)} "
                  f"constraints, {result.nlp.get('ipopt_iterations', 0)} Ipopt iterations")

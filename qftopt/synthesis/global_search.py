@@ -23,7 +23,7 @@ from scipy.stats import qmc
 SCREEN_POINTS = 256
 """Sobol' points screened by default (a power of two keeps the sequence balanced)."""
 
-OVERSHOOT = 0.1
+OVERSHOOT = 0.05
 """The screened sequence fills the box widened by this fraction of its width on each side,
 clipped back: 1/12 of the points on each face of each coordinate."""
 

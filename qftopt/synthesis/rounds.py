@@ -582,7 +582,16 @@ class _Solver:
                         family=fam.take(idx))
         small.t0, small.obj_scale = self.t0, self.obj_scale
         try:
-            sols = small.multistart(small.stable_starts())
+            starts = small.stable_starts()
+            sols = small.multistart(starts)
+            if not any(info["feasible"] for _, info in sols):
+                # nothing feasible from the minimizations: the least violation from every start,
+                # and a minimization from each design that meets the samples
+                for x, info in small.multistart(starts, least_violation=True):
+                    if info["t"] is not None and info["t"] <= 0:
+                        sols.append(small.local_solve(x))
+                sols.sort(key=lambda r: (not r[1]["feasible"], r[1]["objective"] if r[1]["feasible"]
+                                         else -r[1]["worst_sample_margin_db"]))
         except NoStabilizer:
             return None
         self.iterations += small.iterations

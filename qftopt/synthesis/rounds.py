@@ -32,6 +32,7 @@ from qftopt.verify.check import CheckReport, check, check_many
 from qftopt.errors import SpecError
 from qftopt.synthesis.nlp import SampleSet, Scaling, SpecModel
 from qftopt.synthesis.nlp_stability import ROW_FLOOR, StabilityModel, StabilitySet, maximize_degree
+from qftopt.synthesis import nyquist_rows, nyquist_start
 from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, load_spec
 from qftopt.common.threads import single_blas_thread
 
@@ -406,6 +407,8 @@ class _Solver:
         self.last_size: dict = {}
         self.last_status = ""
         self.stability_model = StabilityModel(spec, self.scaling)
+        # a measured or delayed loop: the Nyquist count kept by rows around a stabilizing design
+        self.nyquist = nyquist_rows.NyquistModel(spec, self.scaling) if nyquist_rows.applies(spec) else None
         low = min(item.omega.min for item in spec.specs)
         self.sigma_target = (options.stability_degree if options.stability_degree is not None
                              else DEFAULT_DEGREE_FRACTION * low)
@@ -425,8 +428,10 @@ class _Solver:
         if hit is None or hit[0] is not self.samples.family:
             if len(cache) >= 8:
                 cache.pop(next(iter(cache)))
-            hit = cache[key] = (self.samples.family,
-                                StabilitySet(self.stability_model, self.samples.family, x, self.sigma, self.probes))
+            sset = StabilitySet(self.stability_model, self.samples.family, x, self.sigma, self.probes)
+            if self.nyquist is not None:
+                sset = nyquist_rows.CombinedStability(sset, self.nyquist.set_at(self.samples.family, x))
+            hit = cache[key] = (self.samples.family, sset)
         return hit[1]
 
     def stabilize(self, x0: np.ndarray, cap: float) -> tuple[np.ndarray, float]:
@@ -438,7 +443,9 @@ class _Solver:
         """
         x, deg = np.asarray(x0, dtype=float), -np.inf
         for _ in range(STABILIZE_PASSES):
-            sset = self.stability_set(x)
+            sset = getattr(self.stability_set(x), "lc", self.stability_set(x))
+            if not sset.patterns:
+                break
             # The least stable members decide the degree: only they enter each pass's NLP.
             subset = [np.argsort(d, kind="stable")[:STABILIZE_MEMBERS] for d in sset.pattern_degrees(x)]
             x_new, deg_new, _ = maximize_degree(sset, x, self.scaling.bounds(), cap,
@@ -448,6 +455,14 @@ class _Solver:
             x, deg = x_new, deg_new
             if deg >= cap * (1 - 1e-6):
                 break
+        if self.nyquist is not None:
+            screened = getattr(self, "screen", None)
+            cands = list(screened.x) if screened is not None else []
+            x, missed = nyquist_start.stabilizing_start(self.nyquist, self.samples.family, x, self.scaling.bounds(),
+                                                        cands + self.nyquist.references,
+                                                        dict(self.options.ipopt, max_iter=100))
+            self.nyquist_missed = min(missed, getattr(self, "nyquist_missed", missed))
+            deg = self.stability_set(x).degree(x)
         return x, deg
 
     def stable_starts(self) -> list:
@@ -917,6 +932,7 @@ class _Run:
         x, info = self._best(False, x_warm)
         if x is None:
             return None
+        x_new = x
         objective = self.solver.objective
         best = None  # (objective, x, report) of the best design the verdict accepted
         settings, final = self.quick, False
@@ -1089,6 +1105,14 @@ class _Run:
                     "omega": float("nan"), "member": None, "member_low": None}]
         screened = getattr(self.solver, "screen", None)
         where = f"{len(screened.x)} screened points of the box and " if screened is not None else ""
+        missed = getattr(self.solver, "nyquist_missed", None)
+        if missed:
+            n = len(self.solver.samples.family)
+            return binding, (f"no stabilizing controller found in this structure: over {where}a search of the "
+                             f"Nyquist count of 1 + L from every start, the best design gives {n - missed} of {n} "
+                             f"sampled members the required count ({missed} left with closed-loop right-half-plane "
+                             "zeros); not a proof that none exists: change the controller structure or its bounds, "
+                             "or add starts (solve.starts)")
         return binding, (f"no stabilizing controller found: over {where}a stability-degree maximization from "
                          f"every start, the best degree reached is {err.degree:+.4g} 1/s (some closed-loop pole "
                          f"at real part {-err.degree:+.4g} 1/s); not a proof that none exists: change the "

@@ -9,8 +9,8 @@ writes one CSV file ``specs/measured/data/NAME.csv`` (``member,omega,real,imag``
     python bench/make_measured.py [--out specs/measured/data] [--force]
 
 The frequencies are :data:`POINTS_PER_DECADE` per decade over the model's specs' range with
-the design frequencies added, extended at the same density to ``omega_max`` so that the loop
-has rolled off where the data end (the Nyquist count needs ``|L| < 1/2`` at the
+the design frequencies added, extended at the same density down to where the loop's phase has
+settled and up to where it has rolled off (the Nyquist count needs ``|L| < 1/2`` at the
 highest measured frequency).
 """
 
@@ -32,12 +32,14 @@ from qftopt.spec import members as mem  # noqa: E402
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 
 PROBLEMS = {
-    # name: (model spec, measured expression, highest frequency rad/s, relative noise, seed)
-    "toolbox-2": ("specs/literature/toolbox-2.yaml", "k*a/(s + a)", 1e3, 0.0, 0),
-    "toolbox-2-cut": ("specs/literature/toolbox-2.yaml", "k*a/(s + a)", 100.0, 0.0, 0),
-    "toolbox-2-noisy": ("specs/literature/toolbox-2.yaml", "k*a/(s + a)", 1e3, 0.01, 0),
-    "unstable": ("specs/literature/unstable.yaml", "k*(s + a)/(s - 2.5)", 1e3, 0.0, 0),
-    "fopdt-delay": ("specs/literature/fopdt-delay.yaml", "k*exp(-td*s)/(s + a)", 1e3, 0.0, 0),
+    # name: (model spec, measured expression, lowest and highest frequency rad/s, relative noise, seed)
+    "toolbox-2": ("specs/literature/toolbox-2.yaml", "k*a/(s + a)", 0.1, 1e3, 0.0, 0),
+    "toolbox-2-cut": ("specs/literature/toolbox-2.yaml", "k*a/(s + a)", 0.1, 100.0, 0.0, 0),
+    "toolbox-2-noisy": ("specs/literature/toolbox-2.yaml", "k*a/(s + a)", 0.1, 1e3, 0.01, 0),
+    # the loop's zeros and poles reach 0.01-0.1 rad/s: measured from 1e-3 rad/s, so that the phase
+    # of 1 + L has settled at the lowest measured frequency (the Nyquist count needs it)
+    "unstable": ("specs/literature/unstable.yaml", "k*(s + a)/(s - 2.5)", 1e-3, 1e3, 0.0, 0),
+    "fopdt-delay": ("specs/literature/fopdt-delay.yaml", "k*exp(-td*s)/(s + a)", 1e-3, 1e3, 0.0, 0),
 }
 """Each problem's model, the measured part of its plant, where the data end and the noise."""
 
@@ -45,13 +47,17 @@ POINTS_PER_DECADE = 20
 """Measured frequencies per decade (besides the design frequencies)."""
 
 
-def frequencies(spec, omega_max: float) -> np.ndarray:
-    """The measurement grid with the model's design frequencies, extended to ``omega_max`` (rad/s)."""
+def frequencies(spec, omega_min: float, omega_max: float) -> np.ndarray:
+    """The measurement grid with the model's design frequencies, extended to ``omega_min`` and
+    ``omega_max`` (rad/s)."""
     ppd = POINTS_PER_DECADE
     grids = [item.omega.grid(ppd) for item in spec.specs]
     grids += [np.asarray(item.design_frequencies, float) for item in spec.specs if item.design_frequencies]
     omega = np.unique(np.concatenate(grids))
-    top = omega.max()
+    bottom, top = omega.min(), omega.max()
+    if omega_min < bottom:
+        n = int(np.ceil(np.log10(bottom / omega_min) * ppd))
+        omega = np.union1d(omega, np.logspace(np.log10(omega_min), np.log10(bottom), n + 1))
     if omega_max > top:
         n = int(np.ceil(np.log10(omega_max / top) * ppd))
         omega = np.union1d(omega, np.logspace(np.log10(top), np.log10(omega_max), n + 1))
@@ -60,14 +66,14 @@ def frequencies(spec, omega_max: float) -> np.ndarray:
     return omega[keep]
 
 
-def responses(model_path: str, expr: str, omega_max: float, noise: float, seed: int):
+def responses(model_path: str, expr: str, omega_min: float, omega_max: float, noise: float, seed: int):
     """The measured part's response on every grid member: ``(omega, values members × omega)``."""
     with open(os.path.join(ROOT, model_path)) as fh:
         raw = yaml.safe_load(fh)
     raw["blocks"]["Pm_measured"] = expr
     spec = qftopt.load_spec(raw)
     family = mem.design_members(spec)
-    omega = frequencies(spec, omega_max)
+    omega = frequencies(spec, omega_min, omega_max)
     values = frequency_response(spec, family, {}, {"m": spec.blocks["Pm_measured"]}, omega)["m"]
     if noise > 0:
         rng = np.random.default_rng(seed)
@@ -80,10 +86,10 @@ def write(path: str, name: str, omega: np.ndarray, values: np.ndarray, force: bo
     """Write one CSV file (refusing to replace one without ``force``)."""
     if os.path.exists(path) and not force:
         raise SystemExit(f"{path} exists; use --force to replace it")
-    model, expr, top, noise, seed = PROBLEMS[name]
+    model, expr, bottom, top, noise, seed = PROBLEMS[name]
     with open(path, "w") as fh:
         fh.write(f"# {expr} on the parameter grid of {model} (members m0, m1, ... in its grid order); "
-                 f"{len(omega)} frequencies up to {top:g} rad/s\n")
+                 f"{len(omega)} frequencies from {bottom:g} to {top:g} rad/s\n")
         fh.write(f"# relative complex Gaussian noise {noise:g} (numpy default_rng seed {seed}); "
                  "generated by: python bench/make_measured.py\n")
         fh.write("member,omega,real,imag\n")

@@ -1068,11 +1068,20 @@ class _Run:
         """What the checker found wrong, with numbers, and why the rounds stopped."""
         parts = []
         st = report.stability
-        if not st.stable:
-            parts.append(f"{st.unstable_count} of {st.members_checked} members closed-loop unstable (largest "
-                         f"pole real part {st.max_real_pole:+.4g} 1/s)")
+        undecided = getattr(st, "undecided_count", 0)
+        if undecided:
+            first = next(u for u in st.unstable_members if "undecided" in u)
+            parts.append(f"closed-loop stability undecided from the data for {undecided} of {st.members_checked} "
+                         f"members: {first['undecided']}")
+        if not st.stable and st.unstable_count > undecided:
+            where = (f"largest pole real part {st.max_real_pole:+.4g} 1/s" if np.isfinite(st.max_real_pole)
+                     else "by the Nyquist count on loop.L")
+            parts.append(f"{st.unstable_count - undecided} of {st.members_checked} members closed-loop unstable "
+                         f"({where})")
         if not st.nyquist_agrees:
-            parts.append(f"the argument-principle count disagrees with the poles for {len(st.disagreements)} members")
+            hint = st.disagreements[0].get("hint") if st.disagreements else None
+            parts.append(f"the Nyquist count is not an integer for {len(st.disagreements)}+ members ({hint})" if hint
+                         else f"the argument-principle count disagrees with the poles for {len(st.disagreements)} members")
         for r in report.specs:
             if not r.met:
                 where = _where(r)

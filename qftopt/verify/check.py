@@ -209,8 +209,11 @@ class CheckReport:
                     elif not len(below) or not len(above):
                         where += " (outside the design frequencies)"
                 why.append(where)
-        if not self.stable:
-            why.append(f"{self.stability.unstable_count} members closed-loop unstable")
+        undecided = getattr(self.stability, "undecided_count", 0)
+        if undecided:
+            why.append(f"closed-loop stability undecided from the data for {undecided} members")
+        if not self.stable and self.stability.unstable_count > undecided:
+            why.append(f"{self.stability.unstable_count - undecided} members closed-loop unstable")
         elif not self.stability.nyquist_agrees:
             why.append("the stability counts disagree")
         return f"{first}; NOT VERIFIED on the dense range with stability: " + "; ".join(why)

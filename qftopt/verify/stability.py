@@ -83,6 +83,10 @@ class StabilityResult:
         What decided: ``"poles"`` (exact closed-loop poles), or ``"nyquist"`` (the Nyquist
         criterion on ``loop.L``, for closed loops with a delay or a measured block), or
         ``"poles and nyquist"``.
+    undecided_count : int
+        Of ``unstable_count``, the members whose stability the criterion cannot decide (for
+        measured data: the data end before the loop rolls off, or are too sparse), listed
+        first in ``unstable_members`` with ``undecided`` saying why and what to measure.
     """
 
     stable: bool
@@ -95,6 +99,7 @@ class StabilityResult:
     disagreements: list = field(default_factory=list)
     nyquist_skipped: int = 0
     method: str = "poles"
+    undecided_count: int = 0
 
 
 def _on_axis(roots: np.ndarray) -> np.ndarray:
@@ -303,16 +308,40 @@ def _nyquist_measured(spec, family: Family, design: dict, describe, result: Stab
     for i in np.flatnonzero(~undecided & (np.abs(value - count) > 0.2))[:10]:
         result.nyquist_agrees = False
         result.disagreements.append({"member": describe(int(i)), "function": "1 + L (Nyquist, measured)",
-                                     "count_not_integer": float(value[i])})
+                                     "count_not_integer": float(value[i]),
+                                     "hint": f"the phase of 1 + L has not settled at the lowest measured frequency, "
+                                             f"{omega[0]:.4g} rad/s, or the data are too sparse: measure lower"})
     bad = (zero_rhp != 0) | undecided | (np.abs(f).min(axis=1) <= 1e-12)
-    for i in np.flatnonzero(bad)[: max(0, 10 - len(result.unstable_members))]:
+    result.undecided_count += int(undecided.sum())
+    room = max(0, 10 - len(result.unstable_members))
+    order = np.concatenate([np.flatnonzero(undecided), np.flatnonzero(bad & ~undecided)])  # undecided first
+    for i in order[:room]:
         entry = {"member": describe(int(i)), "function": "1 + L (Nyquist, measured)", "rhp_zeros": int(zero_rhp[i])}
         if undecided[i]:
-            entry["undecided"] = ("the phase of 1 + L steps by π/2 or more between measured frequencies"
-                                  if sparse[i] else f"|L| ≥ {NYQUIST_TAIL} at the highest measured frequency, "
-                                  f"{omega[-1]:.4g} rad/s")
+            entry["undecided"] = _why_undecided(f[i] - 1.0, omega, steps[i], bool(sparse[i]))
         result.unstable_members.append(entry)
     return bad
+
+
+def _why_undecided(loop: np.ndarray, omega: np.ndarray, steps: np.ndarray, sparse: bool) -> str:
+    """Why the measured Nyquist count of one member is undecided, with the numbers, and what to measure."""
+    if sparse:
+        j = int(np.argmax(np.abs(steps)))
+        return (f"the phase of 1 + L steps by {np.degrees(abs(steps[j])):.0f} deg between the measured "
+                f"{omega[j]:.4g} and {omega[j + 1]:.4g} rad/s (|L| = {abs(loop[j]):.3g} and "
+                f"{abs(loop[j + 1]):.3g}): measure more frequencies between them")
+    top, mag = omega[-1], abs(loop[-1])
+    start = max(0, int(np.searchsorted(omega, top / 10.0)))
+    seg = slice(min(start, len(omega) - 2), None)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.polyfit(np.log10(omega[seg]), np.log10(np.abs(loop[seg])), 1)[0]
+    if np.isfinite(slope) and slope < -0.1:
+        need = f"measure up to about {top * (mag / (0.5 * NYQUIST_TAIL)) ** (-1.0 / slope):.3g} rad/s " \
+               f"(|L| falls {-20 * slope:.0f} dB/decade at the top of the data)"
+    else:
+        need = "measure higher, to where |L| < 1/2"
+    return (f"the data end at {top:.4g} rad/s with |L| = {mag:.3g} there (≥ {NYQUIST_TAIL}: the loop has not "
+            f"rolled off, so the encirclements above the data are unknown); {need}")
 
 
 def nyquist_loop(spec, family: Family, design: dict, describe, result: StabilityResult,

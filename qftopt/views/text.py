@@ -89,6 +89,10 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
         largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"
                    if np.isfinite(st.max_real_pole) else "no finite pole list")
         lines.append(f"  stability: all {st.members_checked} members stable ({largest}); decided by {decided}")
+    elif getattr(st, "undecided_count", 0):
+        rest = st.unstable_count - st.undecided_count
+        lines.append(f"  stability: UNDECIDED for {st.undecided_count} of {st.members_checked} members"
+                     + (f", UNSTABLE for {rest}" if rest else "") + f"; by {decided}")
     else:
         lines.append(f"  stability: UNSTABLE for {st.unstable_count} of {st.members_checked} members; decided by "
                      f"{decided}")
@@ -104,7 +108,9 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
             lines.append(f"    {u['function']}: {what} for {format_member(spec, u['member'])}")
     if method == "nyquist":
         if not st.nyquist_agrees:
-            lines.append(f"  WARNING: the Nyquist count is not an integer for {len(st.disagreements)}+ members")
+            hint = st.disagreements[0].get("hint") if st.disagreements else None
+            lines.append(f"  WARNING: the Nyquist count is not an integer for {len(st.disagreements)}+ members"
+                         + (f" ({hint})" if hint else ""))
     elif st.nyquist_agrees:
         lines.append(f"  argument-principle count agrees with the poles ({st.nyquist_skipped} members not applicable)")
     else:

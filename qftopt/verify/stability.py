@@ -314,7 +314,8 @@ def _nyquist_measured(spec, family: Family, design: dict, describe, result: Stab
     bad = (zero_rhp != 0) | undecided | (np.abs(f).min(axis=1) <= 1e-12)
     result.undecided_count += int(undecided.sum())
     room = max(0, 10 - len(result.unstable_members))
-    order = np.concatenate([np.flatnonzero(undecided), np.flatnonzero(bad & ~undecided)])  # undecided first
+    worst_first = np.flatnonzero(undecided)[np.argsort(-np.abs(f[undecided, -1] - 1.0), kind="stable")]
+    order = np.concatenate([worst_first, np.flatnonzero(bad & ~undecided)])  # undecided first, largest |L| at the top
     for i in order[:room]:
         entry = {"member": describe(int(i)), "function": "1 + L (Nyquist, measured)", "rhp_zeros": int(zero_rhp[i])}
         if undecided[i]:

@@ -96,6 +96,7 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     else:
         lines.append(f"  stability: UNSTABLE for {st.unstable_count} of {st.members_checked} members; decided by "
                      f"{decided}")
+    if not st.stable:
         for u in st.unstable_members[:3]:
             if "max_real_pole" in u:
                 what = f"pole real part {u['max_real_pole']:+.4g} 1/s"

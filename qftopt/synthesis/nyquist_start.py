@@ -1,6 +1,7 @@
 """A stabilizing start from the Nyquist count alone (measured or delayed loops).
 
-Candidates (the start, the screened points of the box, earlier references) are scored by how
+Candidates (the start, the screened points of the box, earlier references, and
+:data:`SOBOL_POINTS` points of the box of its own) are scored by how
 many sampled members they give the required Nyquist count of ``1 + L``. From the best, each
 member it misses takes as its reference the nearest candidate that has its count, and one NLP
 maximizes the smallest Nyquist row (:mod:`qftopt.synthesis.nyquist_rows`) of every member
@@ -13,6 +14,11 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+
+from qftopt.synthesis import global_search as gs
+
+SOBOL_POINTS = 64
+"""Scrambled Sobol' points of the box (seed 0) scored besides the given candidates."""
 
 PASSES = 6
 """Passes of :func:`stabilizing_start` at most."""
@@ -61,7 +67,8 @@ def stabilizing_start(model, family, x0: np.ndarray, bounds: tuple, candidates: 
         Members without the required count at ``x`` (0: stabilizing).
     """
     lo, hi = bounds
-    cands = [np.asarray(x0, dtype=float)] + [np.asarray(c, dtype=float) for c in candidates]
+    own = gs.sobol_points(lo, hi, SOBOL_POINTS, 0)
+    cands = [np.asarray(x0, dtype=float)] + [np.asarray(c, dtype=float) for c in [*candidates, *own]]
     cands = np.unique(np.array(cands), axis=0) if len(cands) > 1 else np.array(cands)
     ok = np.array([model.counts_ok(family, c) for c in cands])
     best = int(np.argmax(ok.sum(axis=1)))

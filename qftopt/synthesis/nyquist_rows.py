@@ -31,7 +31,8 @@ linear steps of a fraction of ``π/τ``) and a member the checker still finds wi
 adds the frequencies where the condition fails between grid points.
 
 Rows enter :class:`~qftopt.synthesis.active_nlp.ActiveNLP` as a pattern like the
-Liénard–Chipart ones (normalized to 1 at the reference, asked ``≥ ROW_FLOOR``).
+Liénard–Chipart ones (normalized to 1 at the reference, asked ``≥ ROW_FLOOR``), each kind of a
+member's rows as one smooth minimum over its frequencies (:func:`_soft_min`).
 """
 
 from __future__ import annotations
@@ -54,6 +55,12 @@ LOG_PPD = 20
 DELAY_STEP = np.pi / 8
 """A delayed loop's row grid also steps linearly by ``DELAY_STEP/τ`` (the delay turns by at most
 this much between grid points) up to twice the frequency where ``|L_ref|`` falls below 1/2."""
+
+SOFT_MIN_GAP = 0.05
+"""The rows of a member over its frequencies enter as one smooth minimum, at most this much
+below the true minimum (normalized rows are 1 at the reference): one row per member and kind
+instead of one per frequency (on fopdt's 729 measured plants, 254 rows per member made the
+NLPs of 24 members 6000 rows and the solve 51 s)."""
 
 REFINE = 20
 """A grid interval searched for a failure of the condition between grid points is split into this many."""
@@ -119,6 +126,18 @@ class LoopModel(SpecModel):
     def response(self, family: Family, design: dict, omega: np.ndarray) -> np.ndarray:
         """``L`` of every member at ``omega`` (the numpy evaluator)."""
         return frequency_response(self.spec, family, design, {"L": self.spec.loop["L"]}, omega)["L"]
+
+
+def _soft_min(r):
+    """A smooth lower bound of ``min(r)``, within :data:`SOFT_MIN_GAP` of it:
+    ``m − log Σ exp(−β (r − m))/β`` with ``m = min(r)`` (the shift cancels in the value and the
+    derivatives) and ``β = log(len(r))/SOFT_MIN_GAP``."""
+    n = r.shape[0]
+    if n <= 1:
+        return r
+    beta = max(np.log(n), 1.0) / SOFT_MIN_GAP
+    m = ca.mmin(r)
+    return m - ca.log(ca.sum1(ca.exp(-beta * (r - m)))) / beta
 
 
 @dataclass
@@ -232,11 +251,11 @@ class NyquistModel:
         re, im = 1.0 + pairs[0, :].T, pairs[1, :].T
         at = n_slot * n_freq
         w_re, w_im = d[at:at + n_freq], d[at + n_freq:at + 2 * n_freq]
-        rows = [re * w_re + im * w_im]
+        rows = [_soft_min(re * w_re + im * w_im)]
         at += 2 * n_freq
         if with_steps:
             step_scale = d[at:at + n_step]
-            rows.append((re[:-1] * re[1:] + im[:-1] * im[1:]) / step_scale)
+            rows.append(_soft_min((re[:-1] * re[1:] + im[:-1] * im[1:]) / step_scale))
             at += n_step
         tail_scale, tail_on = d[at], d[at + 1]
         l_re, l_im = re[-1] - 1.0, im[-1]

@@ -161,3 +161,15 @@ def test_rational_specs_get_no_nyquist_rows():
     assert not nyquist_rows.applies(spec)
     assert _Solver(spec, SolveOptions()).nyquist is None
     assert nyquist_rows.applies(qftopt.load_spec("specs/literature/fopdt-delay.yaml"))
+
+
+@pytest.mark.slow
+def test_the_toolbox_data_cut_at_100_rad_s_give_an_undecided_answer():
+    # specs/measured/toolbox-2-cut.yaml: k a/(s(s + a)) measured up to 100 rad/s only, where the
+    # model's optimum (594.2, specs/literature/toolbox-2.yaml) still has |L| above 1
+    result = qftopt.solve("specs/measured/toolbox-2-cut.yaml", parallel=False)
+    assert result.status == "not_verified"
+    assert result.message.startswith("undecided: every spec is met")
+    assert "the data end at 100 rad/s" in result.message and "measure up to about" in result.message
+    assert "-inf" not in result.message and "pole real part" not in result.message
+    assert result.objective == pytest.approx(594.2, rel=1e-3)

@@ -1087,6 +1087,9 @@ class _Run:
                 where = _where(r)
                 parts.append(f"{r.name} fails by {r.worst_margin_db:+.3f} dB at {r.omega:.4g} rad/s{where}")
         found = "; ".join(parts) if parts else "the checker's verdict is not met"
+        if undecided and len(parts) == 1 and st.unstable_count == undecided:
+            return (f"undecided: every spec is met, but {parts[0]}; the data cannot say whether this design "
+                    "is stable")
         if len(self.rounds) >= self.opts.max_rounds:
             why = f"after the round limit (solve.max_rounds = {self.opts.max_rounds})"
         elif getattr(self, "stalled", False):

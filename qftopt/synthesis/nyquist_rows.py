@@ -177,6 +177,7 @@ class NyquistModel:
         self.references: list = []   # scaled designs with the required count on some members
         self._functions: dict = {}
         self._counts: dict = {}
+        self._count_grid: tuple = (None, None)
         self.grid = spec.measured_omega() if self.measured else None
 
     # --- the count -------------------------------------------------------------------------
@@ -192,8 +193,7 @@ class NyquistModel:
             return hit[1]
         design = self.scaling.to_design(x)
         if not self.measured:
-            result = StabilityResult(stable=True, functions=["L"], members_checked=len(family))
-            ok = ~nyquist_loop(self.spec, family, design, lambda i: {}, result, ["L"])
+            ok = self._delayed_count(family, x)
         else:
             ok, _ = self._measured_count(family, design)
         if len(self._counts) > COUNTS_KEPT:
@@ -201,22 +201,46 @@ class NyquistModel:
         self._counts[key] = (family, ok)
         return ok
 
+    def _delayed_count(self, family: Family, x: np.ndarray) -> np.ndarray:
+        """The count of a delayed loop on its row grid at ``x``; members whose phase steps by π/4
+        or more between grid points, or whose ``|L|`` has not fallen below 1/2 at the grid's end,
+        are counted by the checker's own sweep (:func:`~qftopt.verify.stability.nyquist_loop`)."""
+        design = self.scaling.to_design(x)
+        if self._count_grid[0] is not family:  # one grid per family: the first design's
+            self._count_grid = (family, self._delay_grid(family, x))
+        omega = self._count_grid[1]
+        ok, coarse = self._grid_count(family, design, omega, measured=False)
+        if coarse.any():
+            sub = family.take(np.flatnonzero(coarse))
+            result = StabilityResult(stable=True, functions=["L"], members_checked=len(sub))
+            ok[coarse] = ~nyquist_loop(self.spec, sub, design, lambda i: {}, result, ["L"])
+        return ok
+
     def _measured_count(self, family: Family, design: dict) -> tuple[np.ndarray, np.ndarray]:
+        ok, undecided = self._grid_count(family, design, self.grid, measured=True)
+        return ok, ~undecided
+
+    def _grid_count(self, family: Family, design: dict, omega: np.ndarray, measured: bool):
+        """The count read between grid frequencies; the members the grid cannot decide (measured:
+        the loop not rolled off at the top; delayed: that, or a phase step of π/4 or more)."""
         node = self.spec.loop["L"]
-        tf = transfer_functions(self.spec, family, design, {"L": node}, measured_as_one=True)["L"]
-        f = 1.0 + self.loop.response(family, design, self.grid)
+        tf = transfer_functions(self.spec, family, design, {"L": node}, measured_as_one=measured)["L"]
+        f = 1.0 + self.loop.response(family, design, omega)
         zeros, poles = tf.zeros, tf.poles
         k = np.maximum((poles == 0).sum(axis=1) - (zeros == 0).sum(axis=1), 0)
         p_rhp = (np.nan_to_num(poles.real, nan=-1.0) > 0).sum(axis=1) + sum(
             self.spec.measured[m].rhp_poles for m in self.spec.measured_in(node))
         steps = _wrapped_steps(np.angle(f))
+        if not measured:
+            count = np.round((2 * (steps.sum(axis=1) + np.angle(1.0 / f[:, -1])) / np.pi - k) / 2)
+            coarse = (np.abs(steps).max(axis=1) >= np.pi / 4) | ~(np.abs(f[:, -1] - 1.0) < NYQUIST_TAIL)
+            return (p_rhp - count == 0) & (np.abs(f).min(axis=1) > 1e-12), coarse
         sparse = np.abs(steps).max(axis=1) >= np.pi / 2
         value = (2 * (steps.sum(axis=1) + np.angle(1.0 / f[:, -1])) / np.pi - k) / 2
         with np.errstate(invalid="ignore"):
             count = np.round(np.nan_to_num(value, nan=1e9)).astype(int)
         ok = (p_rhp - count == 0) & ~sparse & np.isfinite(value) & (np.abs(f).min(axis=1) > 1e-12)
-        decided = np.abs(f[:, -1] - 1.0) < NYQUIST_TAIL
-        return ok, decided
+        return ok, ~(np.abs(f[:, -1] - 1.0) < NYQUIST_TAIL)
 
     # --- the rows --------------------------------------------------------------------------
 
@@ -376,8 +400,9 @@ class CombinedStability:
     delay) with the Nyquist rows beside it; the interface the synthesis rounds use.
 
     ``degree(x)`` is the Liénard–Chipart degree when every member has the required Nyquist
-    count at ``x``, else minus the number of members without it (a score: more negative is
-    worse), so that screening and the stabilizing start rank designs by it.
+    count at ``x`` (or when that degree is negative already), else minus the number of members
+    without the count (a score: more negative is worse), so that screening and the stabilizing
+    start rank designs by it.
     """
 
     def __init__(self, lc, ny: NyquistSet):
@@ -406,5 +431,8 @@ class CombinedStability:
 
     def degree(self, x: np.ndarray) -> float:
         """The stability degree, or minus the members with another Nyquist count."""
+        degree = self.lc.degree(x)
+        if self.lc.patterns and degree < 0:
+            return degree  # unstable with the Padé model of the delay already: no count needed
         bad = self.ny.bad_count(x)
-        return self.lc.degree(x) if bad == 0 else -float(bad)
+        return degree if bad == 0 else -float(bad)

@@ -54,7 +54,8 @@ LOG_PPD = 20
 
 DELAY_STEP = np.pi / 8
 """A delayed loop's row grid also steps linearly by ``DELAY_STEP/τ`` (the delay turns by at most
-this much between grid points) up to twice the frequency where ``|L_ref|`` falls below 1/2."""
+this much between grid points) up to ten times the frequency where ``|L|`` falls below 1/2 at
+the first design the rows are built for."""
 
 SOFT_MIN_GAP = 0.05
 """The rows of a member over its frequencies enter as one smooth minimum, at most this much
@@ -177,7 +178,7 @@ class NyquistModel:
         self.references: list = []   # scaled designs with the required count on some members
         self._functions: dict = {}
         self._counts: dict = {}
-        self._count_grid: tuple = (None, None)
+        self._slot_data: dict = {}
         self.grid = spec.measured_omega() if self.measured else None
 
     # --- the count -------------------------------------------------------------------------
@@ -206,9 +207,7 @@ class NyquistModel:
         or more between grid points, or whose ``|L|`` has not fallen below 1/2 at the grid's end,
         are counted by the checker's own sweep (:func:`~qftopt.verify.stability.nyquist_loop`)."""
         design = self.scaling.to_design(x)
-        if self._count_grid[0] is not family:  # one grid per family: the first design's
-            self._count_grid = (family, self._delay_grid(family, x))
-        omega = self._count_grid[1]
+        omega = self.row_grid(family, x)
         ok, coarse = self._grid_count(family, design, omega, measured=False)
         if coarse.any():
             sub = family.take(np.flatnonzero(coarse))
@@ -257,9 +256,30 @@ class NyquistModel:
         tau = float(np.max(tf.delay)) if len(family) else 0.0
         omega = probe
         if tau > 0:
-            linear = np.arange(DELAY_STEP / tau, 2 * top, DELAY_STEP / tau)
+            linear = np.arange(DELAY_STEP / tau, 10 * top, DELAY_STEP / tau)
             omega = np.union1d(omega, linear)
         return omega
+
+    def row_grid(self, family: Family, x: np.ndarray) -> np.ndarray:
+        """The frequencies of the rows (rad/s): the measured ones, or for a delayed loop the grid at
+        the first design asked (kept, so that the rows' functions are built once) with the
+        frequencies added by :meth:`add_failures`."""
+        if self.grid is None:
+            self.grid = self._delay_grid(family, x)
+        extra = getattr(self, "extra", None)
+        return self.grid if extra is None else np.union1d(self.grid, extra)
+
+    def _slots(self, family: Family, omega: np.ndarray) -> np.ndarray:
+        """The slots' data of every member at ``omega`` (members × (frequencies·2·slots)), memoized."""
+        key = (id(family), len(family), omega.tobytes())
+        hit = self._slot_data.get(key)
+        if hit is None or hit[0] is not family:
+            if len(self._slot_data) >= 4:
+                self._slot_data.pop(next(iter(self._slot_data)))
+            n = len(family)
+            data = self.loop.data(family, omega).reshape(n, -1) if self.loop.slots else np.zeros((n, 0))
+            hit = self._slot_data[key] = (family, data)
+        return hit[1]
 
     def _function(self, n_freq: int, with_steps: bool) -> tuple:
         key = (n_freq, with_steps)
@@ -297,7 +317,7 @@ class NyquistModel:
         """The rows of every member of ``family`` around its own reference design ``refs[i]``."""
         n, n_freq = len(family), len(omega)
         fn, jac, hess, n_rows = self._function(n_freq, self.measured)
-        slot_data = self.loop.data(family, omega).reshape(n, -1) if self.loop.slots else np.zeros((n, 0))
+        slot_data = self._slots(family, omega)
         f_ref = np.empty((n, n_freq), dtype=complex)
         for key in np.unique(refs, axis=0):
             which = np.flatnonzero(np.all(refs == key, axis=1))
@@ -336,9 +356,7 @@ class NyquistModel:
             good = self.counts_ok(family.take(todo), r)
             refs[todo[good]] = r
             todo = todo[~good]
-        omega = self.grid if self.measured else self._delay_grid(family, x)
-        if not self.measured and getattr(self, "extra", None) is not None:
-            omega = np.union1d(omega, self.extra)
+        omega = self.row_grid(family, x)
         return NyquistSet(self, family, x, ok, self.pattern(family, refs, omega), omega, refs)
 
     def add_failures(self, family: Family, x: np.ndarray, refs: np.ndarray, omega: np.ndarray) -> int:

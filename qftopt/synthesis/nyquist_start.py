@@ -99,16 +99,13 @@ def stabilizing_start(model, family, x0: np.ndarray, bounds: tuple, candidates: 
 
 
 def _grid(model, family, x):
-    return model.grid if model.measured else model._delay_grid(family, x)
+    return model.row_grid(family, x)
 
 
 def _maximize_smallest_row(model, family, refs: np.ndarray, x0: np.ndarray, bounds: tuple,
                            ipopt: dict | None) -> np.ndarray:
     """Maximize ``t`` subject to every Nyquist row of every member ``≥ t`` (``t ≤ T_CAP``)."""
     omega = _grid(model, family, x0)
-    for key in np.unique(refs, axis=0):
-        if not model.measured:
-            omega = np.union1d(omega, model._delay_grid(family, key))
     pat = model.pattern(family, refs, omega)
     n, m = len(x0), len(family)
     z = ca.MX.sym("z", n + 1)

@@ -760,7 +760,16 @@ class _Solver:
         for bad in report.stability.unstable_members:
             members.append(self._member_family(bad["member"]))
         fam = mem.concat(members) if members else None
-        return self.samples.add(fam, {k: np.array(v) for k, v in freqs.items()})
+        added = self.samples.add(fam, {k: np.array(v) for k, v in freqs.items()})
+        if self.nyquist is not None and not self.nyquist.measured and not report.stability.stable:
+            # sampled members whose count the grid rows miss: add the frequencies where they fail
+            x = self.scaling.to_x(report.design)
+            sset = self.stability_set(x)
+            new = self.nyquist.add_failures(self.samples.family, x, sset.ny.refs, sset.ny.omega)
+            if new:
+                self.__dict__.pop("_stability_sets", None)
+            added += new
+        return added
 
     def _member_family(self, m: dict) -> mem.Family:
         table = {name: np.array([m[name]]) for name in self.spec.uncertain}

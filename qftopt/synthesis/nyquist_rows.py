@@ -63,6 +63,10 @@ below the true minimum (normalized rows are 1 at the reference): one row per mem
 instead of one per frequency (on fopdt's 729 measured plants, 254 rows per member made the
 NLPs of 24 members 6000 rows and the solve 51 s)."""
 
+LINEAR_POINTS = 400
+"""At most this many linearly spaced points in a delayed loop's row grid (the step grows beyond
+``DELAY_STEP/τ`` when the loop stays large up to high frequencies)."""
+
 REFINE = 20
 """A grid interval searched for a failure of the condition between grid points is split into this many."""
 
@@ -183,7 +187,7 @@ class NyquistModel:
 
     # --- the count -------------------------------------------------------------------------
 
-    def counts_ok(self, family: Family, x: np.ndarray) -> np.ndarray:
+    def counts_ok(self, family: Family, x: np.ndarray, grid: np.ndarray | None = None) -> np.ndarray:
         """Per member: the Nyquist count of ``1 + L`` at ``x`` is the required one (no closed-loop
         right-half-plane zero), judged as the checker judges it. On measured data a loop still
         at ``|L| ≥ 1/2`` at the highest measured frequency counts by its data (the answer is
@@ -194,7 +198,7 @@ class NyquistModel:
             return hit[1]
         design = self.scaling.to_design(x)
         if not self.measured:
-            ok = self._delayed_count(family, x)
+            ok = self._delayed_count(family, x, grid)
         else:
             ok, _ = self._measured_count(family, design)
         if len(self._counts) > COUNTS_KEPT:
@@ -202,12 +206,12 @@ class NyquistModel:
         self._counts[key] = (family, ok)
         return ok
 
-    def _delayed_count(self, family: Family, x: np.ndarray) -> np.ndarray:
+    def _delayed_count(self, family: Family, x: np.ndarray, grid: np.ndarray | None = None) -> np.ndarray:
         """The count of a delayed loop on its row grid at ``x``; members whose phase steps by π/4
         or more between grid points, or whose ``|L|`` has not fallen below 1/2 at the grid's end,
         are counted by the checker's own sweep (:func:`~qftopt.verify.stability.nyquist_loop`)."""
         design = self.scaling.to_design(x)
-        omega = self.row_grid(family, x)
+        omega = self.row_grid(family, x) if grid is None else grid
         ok, coarse = self._grid_count(family, design, omega, measured=False)
         if coarse.any():
             sub = family.take(np.flatnonzero(coarse))
@@ -256,8 +260,9 @@ class NyquistModel:
         tau = float(np.max(tf.delay)) if len(family) else 0.0
         omega = probe
         if tau > 0:
-            linear = np.arange(DELAY_STEP / tau, 10 * top, DELAY_STEP / tau)
-            omega = np.union1d(omega, linear)
+            upper = min(10 * top, hi)
+            step = max(DELAY_STEP / tau, upper / LINEAR_POINTS)
+            omega = np.union1d(omega, np.arange(step, upper, step))
         return omega
 
     def row_grid(self, family: Family, x: np.ndarray) -> np.ndarray:
@@ -265,7 +270,10 @@ class NyquistModel:
         the first design asked (kept, so that the rows' functions are built once) with the
         frequencies added by :meth:`add_failures`."""
         if self.grid is None:
-            self.grid = self._delay_grid(family, x)
+            grid = self._delay_grid(family, x)
+            if not self.counts_ok(family, x, grid).any():
+                return grid  # not kept: the grid of a design that stabilizes no member
+            self.grid = grid
         extra = getattr(self, "extra", None)
         return self.grid if extra is None else np.union1d(self.grid, extra)
 

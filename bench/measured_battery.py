@@ -24,6 +24,8 @@ PAIRS = {
     "unstable": ("specs/measured/unstable.yaml", "specs/literature/unstable.yaml"),
     "fopdt-delay": ("specs/measured/fopdt-delay.yaml", "specs/literature/fopdt-delay.yaml"),
     "paper_frd": ("specs/paper_frd.yaml", None),
+    # a rational loop with an exact delay and an open-loop unstable pole, beside the undelayed plant
+    "unstable-delay": ("specs/literature/unstable-delay.yaml", "specs/literature/unstable.yaml"),
 }
 
 

@@ -183,6 +183,7 @@ class NyquistModel:
         self._functions: dict = {}
         self._counts: dict = {}
         self._slot_data: dict = {}
+        self.extra = None  # frequencies added where a delayed loop's rows failed between grid points
         self.grid = spec.measured_omega() if self.measured else None
 
     # --- the count -------------------------------------------------------------------------
@@ -274,8 +275,7 @@ class NyquistModel:
             if not self.counts_ok(family, x, grid).any():
                 return grid  # not kept: the grid of a design that stabilizes no member
             self.grid = grid
-        extra = getattr(self, "extra", None)
-        return self.grid if extra is None else np.union1d(self.grid, extra)
+        return self.grid if self.extra is None else np.union1d(self.grid, self.extra)
 
     def _slots(self, family: Family, omega: np.ndarray) -> np.ndarray:
         """The slots' data of every member at ``omega`` (members × (frequencies·2·slots)), memoized."""
@@ -384,8 +384,7 @@ class NyquistModel:
             added += [fine[j] for i, j in enumerate(worst) if ratio[i, j] < 0]
         if not added:
             return 0
-        old = getattr(self, "extra", None)
-        self.extra = np.union1d(np.zeros(0) if old is None else old, added)
+        self.extra = np.union1d(np.zeros(0) if self.extra is None else self.extra, added)
         return len(np.setdiff1d(added, omega))
 
 

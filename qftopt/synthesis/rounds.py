@@ -443,7 +443,8 @@ class _Solver:
         """
         x, deg = np.asarray(x0, dtype=float), -np.inf
         for _ in range(STABILIZE_PASSES):
-            sset = getattr(self.stability_set(x), "lc", self.stability_set(x))
+            sset = self.stability_set(x)
+            sset = getattr(sset, "lc", sset)  # the Liénard–Chipart rows: the Nyquist ones come after
             if not sset.patterns:
                 break
             # The least stable members decide the degree: only they enter each pass's NLP.

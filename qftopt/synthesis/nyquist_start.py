@@ -1,8 +1,9 @@
 """A stabilizing start from the Nyquist count alone (measured or delayed loops).
 
 Candidates (the start, the screened points of the box, earlier references, and
-:data:`SOBOL_POINTS` points of the box of its own) are scored by how
-many sampled members they give the required Nyquist count of ``1 + L``. From the best, each
+:data:`SOBOL_POINTS` points of the box of its own) are scored, nearest the start first, by how
+many sampled members they give the required Nyquist count of ``1 + L``; the first that gives
+it to every member is the answer. From the best, each
 member it misses takes as its reference the nearest candidate that has its count, and one NLP
 maximizes the smallest Nyquist row (:mod:`qftopt.synthesis.nyquist_rows`) of every member
 around its own reference, ``t`` over the tunables with every row ``≥ t``: at ``t > 0`` each
@@ -69,8 +70,15 @@ def stabilizing_start(model, family, x0: np.ndarray, bounds: tuple, candidates: 
     lo, hi = bounds
     own = gs.sobol_points(lo, hi, SOBOL_POINTS, 0)
     cands = [np.asarray(x0, dtype=float)] + [np.asarray(c, dtype=float) for c in [*candidates, *own]]
-    cands = np.unique(np.array(cands), axis=0) if len(cands) > 1 else np.array(cands)
-    ok = np.array([model.counts_ok(family, c) for c in cands])
+    cands = np.array(cands)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    cands = cands[np.argsort(np.max(np.abs((cands - cands[0]) / span), axis=1), kind="stable")]
+    ok = []
+    for c in cands:  # nearest the start first; a candidate that stabilizes every member ends the scoring
+        ok.append(model.counts_ok(family, c))
+        if ok[-1].all():
+            break
+    cands, ok = cands[:len(ok)], np.array(ok)
     best = int(np.argmax(ok.sum(axis=1)))
     x, ok_x = cands[best], ok[best]
     for _ in range(PASSES):

@@ -133,7 +133,7 @@ def test_data_that_end_too_early_are_undecided(tmp_path):
     st = report.stability
     assert not st.stable and st.undecided_count == 2
     why = st.unstable_members[0]["undecided"]
-    assert "the data end at 10 rad/s" in why and "|L| = " in why and "measure up to about" in why
+    assert "at the highest measured frequency, 10 rad/s" in why and "|L| = " in why and "measure up to about" in why
     assert "undecided from the data for 2 members" in report.verdict_summary
     assert "-inf" not in report.verdict_summary
 
@@ -170,6 +170,6 @@ def test_the_toolbox_data_cut_at_100_rad_s_give_an_undecided_answer():
     result = qftopt.solve("specs/measured/toolbox-2-cut.yaml", parallel=False)
     assert result.status == "not_verified"
     assert result.message.startswith("undecided: every spec is met")
-    assert "the data end at 100 rad/s" in result.message and "measure up to about" in result.message
+    assert "at the highest measured frequency, 100 rad/s" in result.message and "measure up to about" in result.message
     assert "-inf" not in result.message and "pole real part" not in result.message
     assert result.objective == pytest.approx(594.2, rel=1e-3)

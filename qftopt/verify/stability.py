@@ -341,8 +341,8 @@ def _why_undecided(loop: np.ndarray, omega: np.ndarray, steps: np.ndarray, spars
                f"(|L| falls {-20 * slope:.0f} dB/decade at the top of the data)"
     else:
         need = "measure higher, to where |L| < 1/2"
-    return (f"the data end at {top:.4g} rad/s with |L| = {mag:.3g} there (≥ {NYQUIST_TAIL}: the loop has not "
-            f"rolled off, so the encirclements above the data are unknown); {need}")
+    return (f"|L| = {mag:.3g} ≥ {NYQUIST_TAIL} at the highest measured frequency, {top:.4g} rad/s: the loop has "
+            f"not rolled off where the data end, so its encirclements above them are unknown; {need}")
 
 
 def nyquist_loop(spec, family: Family, design: dict, describe, result: StabilityResult,

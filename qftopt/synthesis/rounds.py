@@ -33,6 +33,7 @@ from qftopt.verify.check import CheckReport, check, check_many
 from qftopt.errors import SpecError
 from qftopt.synthesis.nlp import SampleSet, Scaling, SpecModel
 from qftopt.synthesis.nlp_stability import ROW_FLOOR, StabilityModel, StabilitySet, maximize_degree
+from qftopt.synthesis import nyquist_rows, nyquist_start
 from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, load_spec
 from qftopt.common.threads import single_blas_thread
 
@@ -447,6 +448,8 @@ class _Solver:
         self.last_size: dict = {}
         self.last_status = ""
         self.stability_model = StabilityModel(spec, self.scaling)
+        # a measured or delayed loop: the Nyquist count kept by rows around a stabilizing design
+        self.nyquist = nyquist_rows.NyquistModel(spec, self.scaling) if nyquist_rows.applies(spec) else None
         low = min(item.omega.min for item in spec.specs)
         self.sigma_target = (options.stability_degree if options.stability_degree is not None
                              else DEFAULT_DEGREE_FRACTION * low)
@@ -466,8 +469,10 @@ class _Solver:
         if hit is None or hit[0] is not self.samples.family:
             if len(cache) >= 16:
                 cache.pop(next(iter(cache)))
-            hit = cache[key] = (self.samples.family,
-                                StabilitySet(self.stability_model, self.samples.family, x, self.sigma, self.probes))
+            sset = StabilitySet(self.stability_model, self.samples.family, x, self.sigma, self.probes)
+            if self.nyquist is not None:
+                sset = nyquist_rows.CombinedStability(sset, self.nyquist.set_at(self.samples.family, x))
+            hit = cache[key] = (self.samples.family, sset)
         return hit[1]
 
     def stabilize(self, x0: np.ndarray, cap: float) -> tuple[np.ndarray, float]:
@@ -480,6 +485,9 @@ class _Solver:
         x, deg = np.asarray(x0, dtype=float), -np.inf
         for _ in range(STABILIZE_PASSES):
             sset = self.stability_set(x)
+            sset = getattr(sset, "lc", sset)  # the Liénard–Chipart rows: the Nyquist ones come after
+            if not sset.patterns:
+                break
             # The least stable members decide the degree: only they enter each pass's NLP.
             subset = [np.argsort(d, kind="stable")[:STABILIZE_MEMBERS] for d in sset.pattern_degrees(x)]
             x_new, deg_new, _ = maximize_degree(sset, x, self.scaling.bounds(), cap,
@@ -489,6 +497,14 @@ class _Solver:
             x, deg = x_new, deg_new
             if deg >= cap * (1 - 1e-6):
                 break
+        if self.nyquist is not None:
+            screened = getattr(self, "screen", None)
+            cands = list(screened.x) if screened is not None else []
+            x, missed = nyquist_start.stabilizing_start(self.nyquist, self.samples.family, x, self.scaling.bounds(),
+                                                        cands + self.nyquist.references,
+                                                        dict(self.options.ipopt, max_iter=100))
+            self.nyquist_missed = min(missed, getattr(self, "nyquist_missed", missed))
+            deg = self.stability_set(x).degree(x)
         return x, deg
 
     def stable_starts(self) -> list:
@@ -797,7 +813,16 @@ class _Solver:
         for bad in report.stability.unstable_members:
             members.append(self._member_family(bad["member"]))
         fam = mem.concat(members) if members else None
-        return self.samples.add(fam, {k: np.array(v) for k, v in freqs.items()})
+        added = self.samples.add(fam, {k: np.array(v) for k, v in freqs.items()})
+        if self.nyquist is not None and not self.nyquist.measured and not report.stability.stable:
+            # sampled members whose count the grid rows miss: add the frequencies where they fail
+            x = self.scaling.to_x(report.design)
+            sset = self.stability_set(x)
+            new = self.nyquist.add_failures(self.samples.family, x, sset.ny.refs, sset.ny.omega)
+            if new:
+                self.__dict__.pop("_stability_sets", None)
+            added += new
+        return added
 
     def _member_family(self, m: dict) -> mem.Family:
         table = {name: np.array([m[name]]) for name in self.spec.uncertain}
@@ -1008,6 +1033,7 @@ class _Run:
             x, info = self._best(False, x_warm)
         if x is None:
             return None
+        x_new = x
         objective = self.solver.objective
         best = None  # (objective, x, report) of the best design the verdict accepted
         final = False
@@ -1184,16 +1210,28 @@ class _Run:
         """What the checker found wrong, with numbers, and why the rounds stopped."""
         parts = []
         st = report.stability
-        if not st.stable:
-            parts.append(f"{st.unstable_count} of {st.members_checked} members closed-loop unstable (largest "
-                         f"pole real part {st.max_real_pole:+.4g} 1/s)")
+        undecided = getattr(st, "undecided_count", 0)
+        if undecided:
+            first = next(u for u in st.unstable_members if "undecided" in u)
+            parts.append(f"closed-loop stability undecided from the data for {undecided} of {st.members_checked} "
+                         f"members: {first['undecided']}")
+        if not st.stable and st.unstable_count > undecided:
+            where = (f"largest pole real part {st.max_real_pole:+.4g} 1/s" if np.isfinite(st.max_real_pole)
+                     else "by the Nyquist count on loop.L")
+            parts.append(f"{st.unstable_count - undecided} of {st.members_checked} members closed-loop unstable "
+                         f"({where})")
         if not st.nyquist_agrees:
-            parts.append(f"the argument-principle count disagrees with the poles for {len(st.disagreements)} members")
+            hint = st.disagreements[0].get("hint") if st.disagreements else None
+            parts.append(f"the Nyquist count is not an integer for {len(st.disagreements)}+ members ({hint})" if hint
+                         else f"the argument-principle count disagrees with the poles for {len(st.disagreements)} members")
         for r in report.specs:
             if not r.met:
                 where = _where(r)
                 parts.append(f"{r.name} fails by {r.worst_margin_db:+.3f} dB at {r.omega:.4g} rad/s{where}")
         found = "; ".join(parts) if parts else "the checker's verdict is not met"
+        if undecided and len(parts) == 1 and st.unstable_count == undecided:
+            return (f"undecided: every spec is met, but {parts[0]}; the data cannot say whether this design "
+                    "is stable")
         if len(self.rounds) >= self.opts.max_rounds:
             why = f"after the round limit (solve.max_rounds = {self.opts.max_rounds})"
         elif getattr(self, "stalled", False):
@@ -1221,6 +1259,14 @@ class _Run:
                     "omega": float("nan"), "member": None, "member_low": None}]
         screened = getattr(self.solver, "screen", None)
         where = f"{len(screened.x)} screened points of the box and " if screened is not None else ""
+        missed = getattr(self.solver, "nyquist_missed", None)
+        if missed:
+            n = len(self.solver.samples.family)
+            return binding, (f"no stabilizing controller found in this structure: over {where}a search of the "
+                             f"Nyquist count of 1 + L from every start, the best design gives {n - missed} of {n} "
+                             f"sampled members the required count ({missed} left with closed-loop right-half-plane "
+                             "zeros); not a proof that none exists: change the controller structure or its bounds, "
+                             "or add starts (solve.starts)")
         return binding, (f"no stabilizing controller found: over {where}a stability-degree maximization from "
                          f"every start, the best degree reached is {err.degree:+.4g} 1/s (some closed-loop pole "
                          f"at real part {-err.degree:+.4g} 1/s); not a proof that none exists: change the "

@@ -1033,7 +1033,6 @@ class _Run:
             x, info = self._best(False, x_warm)
         if x is None:
             return None
-        x_new = x
         objective = self.solver.objective
         best = None  # (objective, x, report) of the best design the verdict accepted
         final = False

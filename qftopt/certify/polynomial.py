@@ -99,24 +99,9 @@ def normal_form(spec, design: dict, scenario: str, node) -> Form:
     symbols: dict = {}
     cache: dict = {}
 
-    class _Ops(ex.Ops):
+    class _Ops(ex.OperatorOps):
         def const(self, v):
             return _rational(v)
-
-        def add(self, a, b):
-            return a + b
-
-        def sub(self, a, b):
-            return a - b
-
-        def mul(self, a, b):
-            return a * b
-
-        def div(self, a, b):
-            return a / b
-
-        def neg(self, a):
-            return -a
 
         def power(self, a, n):
             return a ** n

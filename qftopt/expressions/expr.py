@@ -456,11 +456,9 @@ def evaluate(node: Node, ops: Ops, leaf: Callable[[str], Any], cache: dict | Non
     return out
 
 
-class NumpyOps(Ops):
-    """Backend on numpy arrays (real or complex), with numpy broadcasting."""
-
-    def const(self, value: float) -> Any:
-        return np.float64(value)  # numpy semantics (inf, nan) rather than Python's ZeroDivisionError
+class OperatorOps(Ops):
+    """A backend whose values combine with Python's arithmetic operators; only :meth:`const`
+    (and ``exp`` where delays occur) is its own."""
 
     def add(self, a, b):
         return a + b
@@ -472,11 +470,21 @@ class NumpyOps(Ops):
         return a * b
 
     def div(self, a, b):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.divide(a, b)
+        return a / b
 
     def neg(self, a):
         return -a
+
+
+class NumpyOps(OperatorOps):
+    """Backend on numpy arrays (real or complex), with numpy broadcasting."""
+
+    def const(self, value: float) -> Any:
+        return np.float64(value)  # numpy semantics (inf, nan) rather than Python's ZeroDivisionError
+
+    def div(self, a, b):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.divide(a, b)
 
     def power(self, a, n):
         with np.errstate(all="ignore"):

@@ -134,26 +134,11 @@ def enclose_db(model, data: np.ndarray, scaling, lo: np.ndarray, hi: np.ndarray)
     return f_lo.reshape(n_box, n_s), f_hi.reshape(n_box, n_s)
 
 
-class _ComplexOps(ex.Ops):
+class _ComplexOps(ex.OperatorOps):
     """Expression backend on :class:`~qftopt.certify.intervals.Complex` values."""
 
     def const(self, value):
         return Complex.point(value)
-
-    def add(self, a, b):
-        return a + b
-
-    def sub(self, a, b):
-        return a - b
-
-    def mul(self, a, b):
-        return a * b
-
-    def div(self, a, b):
-        return a / b
-
-    def neg(self, a):
-        return -a
 
 
 _COMPLEX = _ComplexOps()

@@ -352,6 +352,12 @@ class NoStabilizer(Exception):
         self.stability, self.x, self.degree = stability, x, degree
 
 
+def _solution_order(r: tuple) -> tuple:
+    """Sort key of ``(x, info)`` local solutions: feasible first by objective, then the least violating."""
+    info = r[1]
+    return (not info["feasible"], info["objective"] if info["feasible"] else -info["worst_sample_margin_db"])
+
+
 def canonical_order(xs: list) -> list:
     """Starts sorted by their scaled coordinates (rounded to 12 digits)."""
     return sorted(xs, key=lambda x: tuple(np.round(np.asarray(x, dtype=float), 12)))
@@ -600,14 +606,16 @@ class _Solver:
         try:
             starts = small.stable_starts()
             sols = small.multistart(starts)
+            # both paths of the multi-start: with rows shared between starts and without (each
+            # reaches basins the other misses: docs/global_search.md)
+            sols = sorted(sols + small.multistart(starts, share=False), key=_solution_order)
             if not any(info["feasible"] for _, info in sols):
                 # nothing feasible from the minimizations: the least violation from every start,
                 # and a minimization from each design that meets the samples
                 for x, info in small.multistart(starts, least_violation=True):
                     if info["t"] is not None and info["t"] <= 0:
                         sols.append(small.local_solve(x))
-                sols.sort(key=lambda r: (not r[1]["feasible"], r[1]["objective"] if r[1]["feasible"]
-                                         else -r[1]["worst_sample_margin_db"]))
+                sols.sort(key=_solution_order)
         except NoStabilizer:
             return None
         self.iterations += small.iterations
@@ -770,14 +778,15 @@ class _Solver:
                 and sset.worst(x) > 0)
         return not x_ok or float(self.objective(x0)) < float(self.objective(x))
 
-    def multistart(self, starts: list, least_violation: bool = False) -> list:
+    def multistart(self, starts: list, least_violation: bool = False, share: bool = True) -> list:
         """Local solutions from every start, best first (feasible before infeasible).
 
         Ties keep the order of ``starts``; pass them through :func:`canonical_order` (as
-        :meth:`starts` does) for an order-independent result.
+        :meth:`starts` does) for an order-independent result. ``share``: each minimization
+        begins with the rows that bound the earlier ones (fewer re-solves; a different path).
         """
         out = []
-        shared = [np.zeros(0, dtype=int) for _ in self.samples.sets]
+        shared = [np.zeros(0, dtype=int) for _ in self.samples.sets] if share else None
         for x0 in starts:
             if self.time_left() <= 0:
                 break
@@ -789,9 +798,7 @@ class _Solver:
                 # minimizing from outside the feasible set failed: feasibility first, then minimize
                 x, info = self.local_solve(x0, False, shared, feasibility_first=True)
             out.append((x, info))
-        key = (lambda r: r[1]["t"]) if least_violation else (
-            lambda r: (not r[1]["feasible"], r[1]["objective"] if r[1]["feasible"] else -r[1]["worst_sample_margin_db"]))
-        out.sort(key=key)
+        out.sort(key=(lambda r: r[1]["t"]) if least_violation else _solution_order)
         return out
 
     def add_critical(self, report: CheckReport, threshold_db: float, mode: str = "dense") -> int:

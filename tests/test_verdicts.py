@@ -16,25 +16,12 @@ from qftopt.spec.format import CertifySettings
 from qftopt.synthesis.certified import decision_settings
 from qftopt.verify import check as check_module
 from qftopt.verify.instability import ORIGIN
+from servo_spec import SMALL
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 POCKET = os.path.join(ROOT, "specs", "flexible_pocket.yaml")
 
-SERVO = {
-    # tests/test_solve.py's SMALL: a type-1 servo, PI control, robust stability and a
-    # sensitivity bound; solved in a few seconds.
-    "name": "servo-pi",
-    "parameters": {"K": {"min": 1, "max": 4, "nominal": 2}, "tau": {"min": 0.05, "max": 0.2, "nominal": 0.1}},
-    "tunables": {"Kp": {"min": 0, "max": 50}, "Ki": {"min": 0, "max": 200}},
-    "blocks": {"P": "K/(s*(tau*s + 1))", "C": "(Kp*s + Ki)/s", "L": "C*P", "T": "L/(1 + L)", "S": "1/(1 + L)"},
-    "specs": [
-        {"name": "robust_stability", "kind": "upper", "expr": "T", "bound": 1.3, "omega": {"min": 0.1, "max": 100}},
-        {"name": "sensitivity", "kind": "upper", "expr": "S", "bound": "2*s/(s + 3)", "omega": {"min": 0.1, "max": 100}},
-    ],
-    "objective": "Kp",
-    "reference_designs": {"guess": {"Kp": 5, "Ki": 5}},
-    "check": {"random_members": 300},
-}
+SERVO = SMALL  # a type-1 servo, PI control, robust stability and a sensitivity bound
 
 
 def _in_pocket(w1: float, w2: float) -> bool:

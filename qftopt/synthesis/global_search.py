@@ -83,24 +83,12 @@ def screen(xs: np.ndarray, degree, violation, objective) -> Screen:
     return Screen(np.asarray(xs, dtype=float), deg, vio, obj)
 
 
-def _non_dominated(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Positions of the points no other point beats in both violation and objective, by
-    increasing violation."""
-    order = np.lexsort((f, v))
-    keep, best = [], np.inf
-    for i in order:
-        if f[i] < best:
-            keep.append(i)
-            best = f[i]
-    return np.array(keep, dtype=int)
-
-
 def select(sc: Screen, lo: np.ndarray, hi: np.ndarray, count: int, sigma: float) -> tuple[list, list]:
     """The starts for the local solves, and the unstable points worth stabilizing.
 
-    Among the points stable with degree ``sigma`` (every sampled member), repeatedly take the
-    non-dominated front of (violation, objective) and walk it from the feasible end, skipping
-    points within :data:`DISTANCE` of one already taken, until ``count`` starts are taken.
+    Among the points stable with degree ``sigma`` (every sampled member), take the least
+    violating first (ties by objective), skipping points within :data:`DISTANCE` of one
+    already taken, until ``count`` starts are taken.
     Without such points, the ``count`` points of highest degree are returned second, for the
     degree maximization.
 

@@ -14,7 +14,8 @@ The pipeline (each stage a function of the one before; no global state)::
 
 The packages are the stages, each importing only the ones before it:
 :mod:`~qftopt.common` (threads, progress, output), :mod:`~qftopt.expressions` (the expression
-language, exact zero/pole/gain), :mod:`~qftopt.spec` (format, structures, the family),
+language, exact zero/pole/gain), :mod:`~qftopt.kinds` (what each spec kind means: its
+expansion, margins, NLP rows, enclosures), :mod:`~qftopt.spec` (format, structures, the family),
 :mod:`~qftopt.evaluate` (responses), :mod:`~qftopt.verify` (the checker),
 :mod:`~qftopt.synthesis` (CasADi NLP, Ipopt, rounds), :mod:`~qftopt.views` (bounds,
 prefilter, time domain, plots, text), :mod:`~qftopt.models` and :mod:`~qftopt.simulate` (the

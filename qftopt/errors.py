@@ -62,3 +62,10 @@ class SolverError(QftoptError):
 
 class OutputError(QftoptError):
     """An output file or folder cannot be written."""
+
+
+def typename(value) -> str:
+    """How an error message names the type of a value the user gave (``a mapping``, ``a list``)."""
+    if value is None:
+        return "nothing (null)"
+    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean"}.get(type(value), type(value).__name__)

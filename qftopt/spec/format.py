@@ -19,6 +19,7 @@ import yaml
 
 from qftopt.expressions import expr as ex
 from qftopt.spec import structures as st
+from qftopt.kinds import loop as loop_kinds
 from qftopt.errors import SpecError
 
 TOP_KEYS = (
@@ -89,7 +90,7 @@ class MeasuredBlock:
         index = np.asarray(index)
         return values[index][:, col] if col.ndim == 1 else values[index[:, None], col]
 SPEC_KINDS = ("upper", "lower", "spread")
-ALL_SPEC_KINDS = SPEC_KINDS + tuple(st.QFT_KINDS)
+ALL_SPEC_KINDS = SPEC_KINDS + tuple(loop_kinds.QFT_KINDS)
 
 
 @dataclass(frozen=True)
@@ -640,7 +641,7 @@ def _build(data: Mapping, file: str) -> Spec:
     rational = {k: v for k, v in data["blocks"].items() if k not in measured} if measured else data.get("blocks")
     blocks, block_text = _blocks(rational, parameters, tunables, measured)
     known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S}
-    loop_text = st.loop_description(data.get("loop"))
+    loop_text = loop_kinds.loop_description(data.get("loop"))
     loop = {}
     for key, text in loop_text.items():
         loop[key] = ex.parse(text, f"loop.{key}")
@@ -1093,9 +1094,9 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
     expanded = []
     for i, item in enumerate(data):
         path = f"specs[{i}]"
-        if isinstance(item, Mapping) and isinstance(item.get("kind"), str) and item["kind"] in st.QFT_KINDS:
+        if isinstance(item, Mapping) and isinstance(item.get("kind"), str) and item["kind"] in loop_kinds.QFT_KINDS:
             _keys(item, path, SPEC_ITEM_KEYS + ("prefilter",), ("name", "kind", "omega"))
-        expanded.extend((path, sub) for sub in st.expand_spec_item(item, loop or {}, path))
+        expanded.extend((path, sub) for sub in loop_kinds.expand_spec_item(item, loop or {}, path))
     items: list = []
     seen: set = set()
     for path, item in expanded:

@@ -191,8 +191,8 @@ def test_template_margins_are_the_worst_member_in_db(bounds_hand, paper_spec):
         j = 5
         a, b, c, d = (x[:, j][:, None, None] for x in tpl.coeffs[k])
         f = 20 * np.log10(np.abs((a + b * loop) / (c + d * loop)))  # each member's |f| in dB
-        lv = tpl.level[k][j]
-        want = {"upper": lambda: 20 * np.log10(lv) - f.max(axis=0), "lower": lambda: f.min(axis=0) - 20 * np.log10(lv),
+        lv = tpl.level[k][j]  # the allowed level in dB: 20log|W|, or the allowed spread
+        want = {"upper": lambda: lv - f.max(axis=0), "lower": lambda: f.min(axis=0) - lv,
                 "spread": lambda: lv - (f.max(axis=0) - f.min(axis=0))}[item.kind]()
         np.testing.assert_allclose(bd.margins(tpl, k, j, loop), want, rtol=0, atol=1e-12)
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from qftopt.errors import SpecError
 from qftopt.expressions import expr as ex
+from qftopt.kinds import kind_of
 from qftopt.certify.intervals import DB_PER_LN, Complex, Interval, log10
 from qftopt.certify.jets import JETS, Jet, jw_leaf, real_leaf
 
@@ -205,21 +206,13 @@ class MarginTarget:
             num, den = _db_jet(jets[0], d, n), _db_jet(jets[1], d, n)
             fs.append((num[0] - den[0], num[1] - den[1]))
         bleaf = self.scopes[0].leaf(lo[:0], hi[:0], w_lo, w_hi, d, None, w_index)
-        if item.kind == "spread":
-            bu = _db_jet(ex.evaluate(item.upper, JETS, bleaf), d, n)
-            bl = _db_jet(ex.evaluate(item.lower, JETS, bleaf), d, n)
-            val = bu[0] - bl[0] - fs[0][0] + fs[1][0]
-            if not grad:
-                return val, None
-            return val, bu[1] - bl[1] - fs[0][1] + fs[1][1]
-        b = _db_jet(ex.evaluate(item.bound, JETS, bleaf), d, n)
-        sign = 1.0 if item.kind == "upper" else -1.0
-        val = (b[0] - fs[0][0]) if sign > 0 else (fs[0][0] - b[0])
+        kind = kind_of(item)
+        bs = [_db_jet(ex.evaluate(node, JETS, bleaf), d, n) for node in kind.bound_nodes(item)]
+        allowed = kind.allowed([b[0] for b in bs])
+        val = kind.margin(allowed, [f[0] for f in fs])
         if not grad:
             return val, None
-        fg = fs[0][1]
-        g = (b[1] - fg) if sign > 0 else (fg - b[1])
-        return val, g
+        return val, kind.margin(kind.allowed([b[1] for b in bs]), [f[1] for f in fs])
 
     def enclose(self, lo: np.ndarray, hi: np.ndarray) -> dict:
         """Bounds of the margin on ``n`` boxes.

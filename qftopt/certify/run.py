@@ -13,6 +13,7 @@ A counterexample is re-checked with the sampled checker's own numpy evaluation
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -22,7 +23,8 @@ import numpy as np
 
 from qftopt.errors import SpecError
 from qftopt.expressions import expr as ex
-from qftopt.evaluate.response import db, frequency_response, transfer_functions
+from qftopt.evaluate.response import allowed_db, db, frequency_response, transfer_functions
+from qftopt.kinds import kind_of
 from qftopt.spec import members as mem
 from qftopt.spec.format import CertifySettings, load_spec
 from qftopt.certify.branch import MarginSearch
@@ -185,11 +187,10 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
                                      "between them (the sampled checker judges the measured frequencies)")
             continue
         fs = {s: form(item.expr_name, item.expr, s) for s in scopes}
-        if item.kind == "spread":
-            targets = [MarginTarget(item, [scopes[a], scopes[b]], [fs[a], fs[b]] if fs[a] and fs[b] else None)
-                       for a in scopes for b in scopes]
-        else:
-            targets = [MarginTarget(item, [scopes[a]], [fs[a]] if fs[a] else None) for a in scopes]
+        # one target per tuple of scenarios the kind compares (a spread: the high and the low member's)
+        targets = [MarginTarget(item, [scopes[a] for a in combo],
+                                [fs[a] for a in combo] if all(fs[a] for a in combo) else None)
+                   for combo in itertools.product(scopes, repeat=kind_of(item).responses)]
         margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db, floor=-tol)
     stab_searches: dict = {}
     stab_notes: dict = {}
@@ -320,15 +321,11 @@ def _margin_counterexample(spec, design, item, m: MarginSearch) -> dict:
         resp.append(float(db(frequency_response(spec, fam, design, {item.expr_name: item.expr}, w)[item.expr_name])[0, 0]))
         members.append((scope.scenario, params))
     fam0 = members[0]
-    if item.kind == "spread":
-        bnd = frequency_response(spec, fam, design, {"u": item.upper, "l": item.lower}, w)
-        margin = float(db(bnd["u"])[0, 0] - db(bnd["l"])[0, 0]) - (resp[0] - resp[1])
-    else:
-        b = float(db(frequency_response(spec, fam, design, {"b": item.bound}, w)["b"])[0, 0])
-        margin = b - resp[0] if item.kind == "upper" else resp[0] - b
+    kind = kind_of(item)
+    margin = float(kind.margin(float(allowed_db(spec, item, w)[0]), resp))
     out = {"spec": item.name, "parameters": fam0[1], "scenario": fam0[0], "omega": float(w[0]),
            "margin_db": margin, "pole_real": None}
-    if item.kind == "spread":
+    if kind.responses == 2:
         out["low_member"] = {"scenario": members[1][0], "parameters": members[1][1]}
     return out
 

@@ -32,7 +32,6 @@ import numpy as np
 from qftopt.expressions import expr as ex
 from qftopt.certify.branch import CHUNK, split
 from qftopt.certify.enclose import Scope, _tighten
-from qftopt.certify.intervals import Interval
 from qftopt.certify.jets import JETS
 from qftopt.certify.polynomial import Form, routh_stable
 

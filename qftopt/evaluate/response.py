@@ -13,6 +13,7 @@ import numpy as np
 
 from qftopt.expressions import expr as ex
 from qftopt.errors import SpecError
+from qftopt.kinds import kind_of
 from qftopt.spec.members import Family
 from qftopt.spec.format import MEASURED_KEY, Spec
 from qftopt.expressions.zpk import NegativeDelay, NotRational, ZpkOps, s_variable
@@ -159,6 +160,13 @@ def bound_response(spec: Spec, node: ex.Node, omega: np.ndarray) -> np.ndarray:
     with np.errstate(all="ignore"):
         val = ex.evaluate(node, ex.NUMPY, leaf)
     return np.broadcast_to(np.asarray(val, dtype=complex), s.shape).copy()
+
+
+def allowed_db(spec: Spec, item, omega: np.ndarray) -> np.ndarray:
+    """The allowed level (dB) of a spec item at ``omega``: ``20log10|B|`` of a bound, the
+    allowed spread of a spread (:meth:`qftopt.kinds.base.Kind.allowed`)."""
+    kind = kind_of(item)
+    return kind.allowed([db(bound_response(spec, node, omega)) for node in kind.bound_nodes(item)])
 
 
 STEP_PADE_ORDER = 8

@@ -19,6 +19,7 @@ import yaml
 
 from qftopt.expressions import expr as ex
 from qftopt.spec import structures as st
+from qftopt.kinds import KINDS
 from qftopt.kinds import loop as loop_kinds
 from qftopt.errors import SpecError
 
@@ -89,7 +90,7 @@ class MeasuredBlock:
                              "never interpolated")
         index = np.asarray(index)
         return values[index][:, col] if col.ndim == 1 else values[index[:, None], col]
-SPEC_KINDS = ("upper", "lower", "spread")
+SPEC_KINDS = tuple(KINDS)
 ALL_SPEC_KINDS = SPEC_KINDS + tuple(loop_kinds.QFT_KINDS)
 
 
@@ -1121,9 +1122,9 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
         _known_names(node, known, f"{path}.expr")
         _check_delays(node, blocks, tunables, f"{path}.expr")
         bounds = {}
-        needed = ("bound",) if kind in ("upper", "lower") else ("upper", "lower")
+        needed = KINDS[kind].bound_keys
         item = _bound_from_db(item, kind, path)
-        for key in ("bound", "upper", "lower"):
+        for key in dict.fromkeys(k for other in KINDS.values() for k in other.bound_keys):
             if key in item and key not in needed:
                 raise SpecError(f"a {kind!r} spec takes {' and '.join(needed)}, not {key!r}", f"{path}.{key}")
         for key in needed:
@@ -1159,8 +1160,9 @@ def _bound_from_db(item: Mapping, kind: str, path: str) -> Mapping:
     """``bound_db: x`` as ``bound: 10**(x/20)`` (a constant magnitude given in dB)."""
     if "bound_db" not in item:
         return item
-    if kind not in ("upper", "lower"):
-        raise SpecError(f"a {kind!r} spec takes upper and lower (magnitudes), not 'bound_db'", f"{path}.bound_db")
+    if not KINDS[kind].takes_bound_db:
+        raise SpecError(f"a {kind!r} spec takes {' and '.join(KINDS[kind].bound_keys)} (magnitudes), not 'bound_db'",
+                        f"{path}.bound_db")
     if "bound" in item:
         raise SpecError("give bound (a magnitude) or bound_db (dB), not both", f"{path}.bound_db")
     value = _number(item["bound_db"], f"{path}.bound_db")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from qftopt.kinds import kind_of
 from qftopt.synthesis.nlp_stability import ROW_FLOOR
 
 IPOPT_DEFAULTS = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-8,
@@ -103,12 +104,13 @@ class ActiveNLP:
                  least_violation: bool, ipopt: dict, stability: list | None = None):
         self.sets, self.bounds = sets, bounds
         n = len(bounds[0])
-        rows = _Rows()
+        self.rows = rows = _Rows()
+        self.least_violation = least_violation
+        self.n_z = n
         self.keys: list = []
         self.epi_layout: list = []   # (spec index, frequency columns): its lo then hi variables in z
         blocks = []                  # (model, data DM (2·slots × m), sample offset, m)
-        n_samples, n_z = 0, n
-        t_col = -1                   # the least-violation column, placed last once n_z is known
+        n_samples = 0
         for k, (ss, act) in enumerate(zip(sets, active)):
             m = len(act)
             if m == 0:
@@ -116,39 +118,11 @@ class ActiveNLP:
             q = np.arange(n_samples, n_samples + m)
             blocks.append((ss.model, ca.DM(ss.data[act].T), n_samples, m))
             n_samples += m
-            cols = act % len(ss.omega)
-            kind = ss.model.item.kind
-            if kind in ("upper", "lower"):
-                sign = 1.0 if kind == "upper" else -1.0
-                r = rows.add(m, -sign * ss.bound[cols])
-                rows.on_sample(r, q, sign)
-                if least_violation:
-                    rows.on_variable(r, t_col, -1.0)
-                self.keys += [("f", k, int(i)) for i in act]
-            else:
-                freqs = np.unique(cols)
-                lo, hi = n_z, n_z + len(freqs)
-                n_z += 2 * len(freqs)
-                self.epi_layout.append((k, freqs))
-                where = np.searchsorted(freqs, cols)
-                r = rows.add(m, 0.0)             # f − hi ≤ 0
-                rows.on_sample(r, q, 1.0)
-                rows.on_variable(r, hi + where, -1.0)
-                r = rows.add(m, 0.0)             # lo − f ≤ 0
-                rows.on_sample(r, q, -1.0)
-                rows.on_variable(r, lo + where, 1.0)
-                r = rows.add(len(freqs), -ss.bound[freqs])  # hi − lo − allowed − t ≤ 0
-                rows.on_variable(r, hi + np.arange(len(freqs)), 1.0)
-                rows.on_variable(r, lo + np.arange(len(freqs)), -1.0)
-                if least_violation:
-                    rows.on_variable(r, t_col, -1.0)
-                self.keys += ([("hi", k, int(i)) for i in act] + [("lo", k, int(i)) for i in act]
-                              + [("sp", k, int(j)) for j in freqs])
-        if least_violation:
-            t_col, n_z = n_z, n_z + 1
+            kind_of(ss.model.item).nlp_rows(self, k, ss, act, q)
+        t_col = self.new_variables(1) if least_violation else -1  # the least-violation column, last
+        n_z = self.n_z
         a, l_mat, c = rows.matrices(n_samples, n_z, t_col)
         self.n_x, self.n_epi = n, n_z - n - (1 if least_violation else 0)
-        self.least_violation = least_violation
 
         z = ca.MX.sym("z", n_z)
         x = z[:n]
@@ -229,6 +203,12 @@ class ActiveNLP:
         self.solver = ca.nlpsol("qft", "ipopt", self.problem, opts)
         self.size = {"variables": int(n_z), "constraints": int(rows.n_rows + n_stab),
                      "stability_constraints": int(n_stab)}
+
+    def new_variables(self, count: int) -> int:
+        """Append ``count`` variables to ``z`` (epigraph or least-violation); the first one's index."""
+        first = self.n_z
+        self.n_z += count
+        return first
 
     def solve(self, x0: np.ndarray, warm: dict | None = None, local: bool = False,
               t_floor: float = -np.inf) -> tuple[np.ndarray, dict]:

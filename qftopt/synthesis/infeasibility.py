@@ -29,6 +29,7 @@ import numpy as np
 from qftopt.certify.intervals import Complex, Interval, down, up
 from qftopt.certify.jets import JETS, Jet, real_leaf
 from qftopt.expressions import expr as ex
+from qftopt.kinds import kind_of
 
 MAX_BOXES = 20000
 """Boxes examined at most."""
@@ -156,8 +157,8 @@ def violation_bounds(sets: list, scaling, lo: np.ndarray, hi: np.ndarray, rows: 
     Parameters
     ----------
     rows : list of int arrays or None
-        Per set, the sample rows to use (upper and lower kinds) or the frequency columns
-        (spread); all when ``None``.
+        Per set, the sample rows (or frequency columns) its kind's
+        :meth:`~qftopt.kinds.base.Kind.violation_bound` takes; all when ``None``.
 
     Returns
     -------
@@ -168,26 +169,11 @@ def violation_bounds(sets: list, scaling, lo: np.ndarray, hi: np.ndarray, rows: 
     proven = np.full(len(lo), -np.inf)
     witness = np.full((len(lo), 2), -1, dtype=int)
     for k, ss in enumerate(sets):
-        kind = ss.model.item.kind
-        n_w = len(ss.omega)
-        if kind == "spread":
-            cols = np.arange(n_w) if rows is None else np.asarray(rows[k], dtype=int)
-            if not len(cols):
-                continue
-            idx = (np.arange(ss.n_members)[:, None] * n_w + cols[None, :]).ravel()
-            f_lo, f_hi = enclose_db(ss.model, ss.data[idx], scaling, lo, hi)
-            f_lo = f_lo.reshape(len(lo), ss.n_members, len(cols))
-            f_hi = f_hi.reshape(len(lo), ss.n_members, len(cols))
-            v = f_lo.max(axis=1) - f_hi.min(axis=1) - ss.bound[cols][None, :]
-            where = cols
-        else:
-            idx = np.arange(len(ss.data)) if rows is None else np.asarray(rows[k], dtype=int)
-            if not len(idx):
-                continue
-            f_lo, f_hi = enclose_db(ss.model, ss.data[idx], scaling, lo, hi)
-            b = ss.bound[idx % n_w][None, :]
-            v = f_lo - b if kind == "upper" else b - f_hi
-            where = idx
+        v, where = kind_of(ss.model.item).violation_bound(
+            ss.bound, lambda idx, ss=ss: enclose_db(ss.model, ss.data[idx], scaling, lo, hi),
+            ss.n_members, len(ss.omega), None if rows is None else rows[k])
+        if v is None:
+            continue
         best = v.argmax(axis=1)
         value = v[np.arange(len(lo)), best]
         better = value > proven

@@ -22,7 +22,8 @@ import numpy as np
 from qftopt.expressions import expr as ex
 from qftopt.errors import SpecError
 from qftopt.spec.members import Family
-from qftopt.evaluate.response import bound_response, db, frequency_response
+from qftopt.evaluate.response import allowed_db, db, frequency_response
+from qftopt.kinds import kind_of
 from qftopt.spec.format import Spec, SpecItem
 
 
@@ -220,11 +221,8 @@ class SpecModel:
         return np.stack(cols, axis=1) if cols else np.zeros((len(family) * len(omega), 0))
 
     def bound_db(self, omega: np.ndarray) -> np.ndarray:
-        """``20log10|B|`` (upper/lower) or the allowed spread (spread) at ``omega``, dB."""
-        item = self.item
-        if item.kind == "spread":
-            return db(bound_response(self.spec, item.upper, omega)) - db(bound_response(self.spec, item.lower, omega))
-        return db(bound_response(self.spec, item.bound, omega))
+        """The allowed level (dB) of the item's kind at ``omega``: ``20log10|B|``, or the allowed spread."""
+        return allowed_db(self.spec, self.item, omega)
 
 
 MEMO_DESIGNS = 3
@@ -282,11 +280,6 @@ class SampleSet:
         return out
 
     def margins(self, x: np.ndarray) -> np.ndarray:
-        """Margins (dB) per sample (upper/lower) or per frequency (spread)."""
-        f = self.values_db(x)
-        kind = self.model.item.kind
-        if kind == "upper":
-            return self.bound[None, :] - f
-        if kind == "lower":
-            return f - self.bound[None, :]
-        return self.bound - (f.max(axis=0) - f.min(axis=0))
+        """Margins (dB) per sample (a bound) or per frequency (a spread): the kind's
+        :meth:`~qftopt.kinds.base.Kind.sample_margins`."""
+        return kind_of(self.model.item).sample_margins(self.bound, self.values_db(x))

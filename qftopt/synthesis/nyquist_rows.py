@@ -46,7 +46,7 @@ import numpy as np
 from qftopt.expressions import expr as ex
 from qftopt.evaluate.response import frequency_response, transfer_functions
 from qftopt.spec.members import Family
-from qftopt.synthesis.nlp import PAIR, SpecModel
+from qftopt.synthesis.nlp import SpecModel
 from qftopt.verify.stability import NYQUIST_TAIL, StabilityResult, _wrapped_steps, nyquist_loop
 
 LOG_PPD = 20

@@ -31,6 +31,7 @@ from qftopt.synthesis.infeasibility import Proof, prove_infeasible
 from qftopt.synthesis.active_nlp import ActiveNLP
 from qftopt.verify.check import CheckReport, check, check_many
 from qftopt.errors import SpecError
+from qftopt.kinds import kind_of
 from qftopt.synthesis.nlp import SampleSet, Scaling, SpecModel
 from qftopt.synthesis.nlp_stability import ROW_FLOOR, StabilityModel, StabilitySet, maximize_degree
 from qftopt.synthesis import nyquist_rows, nyquist_start
@@ -41,9 +42,6 @@ WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound
               "warm_start_bound_frac": 1e-8, "warm_start_slack_bound_push": 1e-8,
               "warm_start_slack_bound_frac": 1e-8, "warm_start_mult_bound_push": 1e-8}
 """Ipopt options for a re-solve from the previous solution and its multipliers (a few rows added)."""
-
-ROWS_PER_FREQUENCY = 4
-"""Members per frequency and spec that enter the NLP at once (the worst ones)."""
 
 NEAR_MISS_TOLERANCES = 10.0
 """A quick check that misses by at most this many checker tolerances is a near miss: the
@@ -304,9 +302,8 @@ class _Samples:
         self._rebuild()
 
     def _rebuild(self) -> None:
-        def bound(k, m, w):  # the margin asked: bound − |f| (upper, spread), |f| − bound (lower)
-            b = self.backoff_db.get(k, 0.0)
-            return m.bound_db(w) + (b if m.item.kind == "lower" else -b)
+        def bound(k, m, w):  # the allowed level whose margins are the back-off smaller
+            return kind_of(m.item).tightened(m.bound_db(w), self.backoff_db.get(k, 0.0))
 
         self.sets = [SampleSet(m, w, len(self.family), m.data(self.family, w), bound(k, m, w), self.family)
                      for k, (m, w) in enumerate(zip(self.models, self.omegas))]
@@ -370,51 +367,11 @@ def _objective_function(spec: Spec, scaling: Scaling) -> ca.Function:
     return ca.Function("objective", [x], [ca.SX(value) if not isinstance(value, ca.SX) else value])
 
 
-def _local_minima_rows(m: np.ndarray, below: float) -> np.ndarray:
-    """Flat indices of the per-member local minima along frequency of ``m`` that are below ``below``."""
-    left = np.concatenate([np.full((m.shape[0], 1), np.inf), m[:, :-1]], axis=1)
-    right = np.concatenate([m[:, 1:], np.full((m.shape[0], 1), np.inf)], axis=1)
-    return np.flatnonzero((m <= left) & (m <= right) & (m < below))
-
-
 def _select(samples: _Samples, x: np.ndarray, near_db: float, lv: float = 0.0, spread_k: int = 2) -> list:
-    """Rows of every sample set that bind or nearly bind at ``x``.
-
-    Upper and lower specs: each member's local worst frequencies with a margin below
-    ``near_db`` (``lv`` is added to margins in the least-violation problem) and within 1 dB of
-    the worst member at that frequency. Spread specs: at the local minima over frequency of
-    the spread margin below ``near_db`` and their neighbours, the ``spread_k`` highest and
-    lowest members.
-    """
-    active = []
-    for ss in samples.sets:
-        kind = ss.model.item.kind
-        f = ss.values_db(x)
-        if kind in ("upper", "lower"):
-            m = (ss.bound[None, :] - f) if kind == "upper" else (f - ss.bound[None, :])
-            m = m + lv
-            rows = _local_minima_rows(m, near_db)
-            close = (m <= m.min(axis=0, keepdims=True) + 1.0).ravel()
-            rows = rows[close[rows]]
-            # At most ROWS_PER_FREQUENCY members per frequency: the worst ones.
-            cols = rows % m.shape[1]
-            order = np.lexsort((m.ravel()[rows], cols))
-            rows, cols = rows[order], cols[order]
-            rank = np.arange(len(rows)) - np.searchsorted(cols, cols)
-            rows = np.sort(rows[rank < ROWS_PER_FREQUENCY])
-        else:
-            margin = ss.bound - (f.max(axis=0) - f.min(axis=0)) + lv
-            cols = np.flatnonzero(_local_minima_rows(margin[None, :], near_db) >= 0)
-            cols = _local_minima_rows(margin[None, :], near_db)
-            cols = np.unique(np.clip(np.concatenate([cols - 1, cols, cols + 1]), 0, len(margin) - 1))
-            order = np.argsort(f[:, cols], axis=0)
-            k = min(spread_k, f.shape[0])
-            members = np.concatenate([order[:k], order[-k:]], axis=0)  # (2k, len(cols))
-            # Every frequency keeps its current extremes, so the spread cannot escape elsewhere.
-            everywhere = np.stack([f.argmax(axis=0), f.argmin(axis=0)]) * f.shape[1] + np.arange(f.shape[1])
-            rows = np.unique(np.concatenate([(members * f.shape[1] + cols[None, :]).ravel(), everywhere.ravel()]))
-        active.append(rows)
-    return active
+    """Rows of every sample set that bind or nearly bind at ``x``: margins below ``near_db``
+    (``lv`` is added to margins in the least-violation problem), chosen by each spec's kind
+    (:meth:`~qftopt.kinds.base.Kind.select`; ``spread_k`` members each side for a spread)."""
+    return [kind_of(ss.model.item).select(ss, ss.values_db(x), near_db, lv, spread_k) for ss in samples.sets]
 
 
 def _worst_violation(samples: _Samples, x: np.ndarray) -> float:
@@ -529,7 +486,7 @@ class _Solver:
         """
         if self._stable_starts is not None:
             return self._stable_starts
-        out, reached = [], []
+        reached = []
         cap = 2.0 * self.sigma if self.sigma > 0 else self.degree_floor
         for x0 in self.starts():
             sset = self.stability_set(x0)
@@ -1198,17 +1155,9 @@ class _Run:
         for ss, r in zip(solver.samples.sets, rows):
             if not len(r):
                 continue
-            margins = ss.margins(x)
-            if ss.model.item.kind == "spread":  # the extreme members at the binding frequencies
-                cols = np.unique(r % len(ss.omega))
-                cols = cols[np.argsort(margins[cols], kind="stable")[:PROOF_SAMPLES // (2 * PROOF_SPREAD_MEMBERS)]]
-                members = np.unique(r // len(ss.omega))
-                r = (members[:, None] * len(ss.omega) + cols[None, :]).ravel()
-                sets.append(SampleSet(ss.model, ss.omega[cols], len(members), ss.data[r], ss.bound[cols]))
-            else:  # the most violated rows, as one member at their own frequencies
-                r = r[np.argsort(margins.ravel()[r], kind="stable")[:PROOF_SAMPLES]]
-                w = r % len(ss.omega)
-                sets.append(SampleSet(ss.model, ss.omega[w], 1, ss.data[r], ss.bound[w]))
+            cols, n_members, r = kind_of(ss.model.item).proof_rows(len(ss.omega), r, ss.margins(x), PROOF_SAMPLES,
+                                                                   PROOF_SPREAD_MEMBERS)
+            sets.append(SampleSet(ss.model, ss.omega[cols], n_members, ss.data[r], ss.bound[cols]))
         deadline = time.perf_counter() + PROOF_SECONDS
         return prove_infeasible(sets, solver.scaling, time_left=lambda: deadline - time.perf_counter())
 

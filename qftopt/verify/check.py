@@ -32,7 +32,8 @@ from scipy.optimize import minimize, minimize_scalar
 
 from qftopt.spec import members as mem
 from qftopt.spec.members import Family
-from qftopt.evaluate.response import bound_response, db, frequency_response, transfer_functions
+from qftopt.evaluate.response import allowed_db, bound_response, db, frequency_response, transfer_functions
+from qftopt.kinds import kind_of
 from qftopt.expressions.zpk import NotRational, Zpk, concat as zpk_concat, magnitude_db, magnitude_extremes
 from qftopt.errors import SpecError
 from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, SpecItem, load_spec
@@ -317,10 +318,8 @@ class _Evaluator:
         self.design = design
 
     def bound_db(self, item: SpecItem, omega: np.ndarray) -> np.ndarray:
-        """``20log|B|`` for upper/lower specs, the allowed spread for spread specs."""
-        if item.kind == "spread":
-            return db(bound_response(self.spec, item.upper, omega)) - db(bound_response(self.spec, item.lower, omega))
-        return db(bound_response(self.spec, item.bound, omega))
+        """The allowed level (dB) of the item's kind: ``20log|B|``, or the allowed spread."""
+        return allowed_db(self.spec, item, omega)
 
     def response_db(self, family: Family, omega: np.ndarray, exprs: dict) -> dict:
         """``20log|f|`` of the given expressions, shape ``(members, len(omega))``."""
@@ -334,11 +333,7 @@ class _Evaluator:
     @staticmethod
     def margin(item: SpecItem, bound: np.ndarray, ext: _Extremes) -> tuple:
         """Worst margin over members at each frequency, and the binding member indices."""
-        if item.kind == "upper":
-            return bound - ext.fmax, ext.imax, None
-        if item.kind == "lower":
-            return ext.fmin - bound, ext.imin, None
-        return bound - (ext.fmax - ext.fmin), ext.imax, ext.imin
+        return kind_of(item).worst(bound, ext.fmax, ext.fmin, ext.imax, ext.imin)
 
     def margin_function(self, item: SpecItem, tf, family: Family):
         """``omega → (margin, hi, lo)`` over the members: from their exact forms ``tf``, or by
@@ -624,8 +619,7 @@ class _Dense:
                         ext = _Extremes(f_db, offset + start)
                 self.ext[name] = ext if name not in self.ext else self.ext[name].merge(ext)
         for i, (item, omega) in enumerate(zip(self.spec.specs, self.grids)):
-            for key in ("bound", "upper", "lower"):
-                node = getattr(item, key)
+            for key, node in zip(kind_of(item).bound_keys, kind_of(item).bound_nodes(item)):
                 if node is not None:
                     b = db(bound_response(self.spec, node, omega))
                     bad = np.isnan(b) | np.isinf(b)
@@ -750,12 +744,7 @@ def _search(spec, ev, item, family, margin, hi, lo, omega) -> list:
             bound = ev.bound_db(item, w)
             diag = np.arange(len(points))
             vals = [ev.response_db(f, w, {item.expr_name: item.expr})[item.expr_name][diag, diag] for f in fams]
-            if item.kind == "upper":
-                val = bound - vals[0]
-            elif item.kind == "lower":
-                val = vals[0] - bound
-            else:
-                val = bound - (vals[0] - vals[1])
+            val = kind_of(item).margin(bound, vals)
             return np.where(np.isfinite(val), val, -1e6)
 
         def fun_and_grad(x):

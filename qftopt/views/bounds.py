@@ -33,7 +33,8 @@ import numpy as np
 from qftopt.spec import members as mem
 from qftopt.errors import SpecError
 from qftopt.spec.members import Family
-from qftopt.evaluate.response import bound_response
+from qftopt.evaluate.response import allowed_db
+from qftopt.kinds import kind_of
 from qftopt.spec.format import Spec
 from qftopt.views.settings import ViewSettings, equivalent_plant, evaluate_with, nominal_loop, resolve
 
@@ -56,7 +57,8 @@ class Template:
     coeffs : list
         Per spec: ``(a, b, c, d)`` complex arrays of shape ``(members, k)``.
     level : list
-        Per spec: ``|W|`` (upper, lower) or the allowed spread in dB (spread), shape ``(k,)``.
+        Per spec: the allowed level of its kind in dB (``20log|W|``, or the allowed spread),
+        shape ``(k,)``.
     """
 
     omega: np.ndarray
@@ -120,11 +122,7 @@ def template(spec: Spec, design: dict, settings: ViewSettings | None = None,
             raise SpecError(f"{item.expr_name} is not a bilinear function of the controller {st.controller!r} "
                             "(QFT bounds need f = (a + b·Gc)/(c + d·Gc))", f"specs[{i}].expr", file=spec.file)
         coeffs.append((a, b, c, d))
-        if item.kind == "spread":
-            lv = 20 * np.log10(np.abs(bound_response(spec, item.upper, omega) / bound_response(spec, item.lower, omega)))
-        else:
-            lv = np.abs(bound_response(spec, item.bound, omega))
-        level.append(lv)
+        level.append(allowed_db(spec, item, omega))
     return Template(omega, family, pe_nom, coeffs, level, spec)
 
 
@@ -144,14 +142,10 @@ def margins(tpl: Template, k: int, j: int, loop) -> np.ndarray:
     loop = np.asarray(loop, dtype=complex)
     a, b, c, d = (x[:, j].reshape((-1,) + (1,) * loop.ndim) for x in tpl.coeffs[k])
     item = tpl.spec.specs[k]
-    lv = tpl.level[k][j]
     with np.errstate(all="ignore"):  # the logarithm after the extreme member: it is monotonic
         f = np.abs((a + b * loop) / (c + d * loop))
-        if item.kind == "upper":
-            return 20 * np.log10(lv) - 20 * np.log10(np.max(f, axis=0))
-        if item.kind == "lower":
-            return 20 * np.log10(np.min(f, axis=0)) - 20 * np.log10(lv)
-        return lv - (20 * np.log10(np.max(f, axis=0)) - 20 * np.log10(np.min(f, axis=0)))
+        fmax, fmin = 20 * np.log10(np.max(f, axis=0)), 20 * np.log10(np.min(f, axis=0))
+        return kind_of(item).worst(tpl.level[k][j], fmax, fmin, None, None)[0]
 
 
 @dataclass
@@ -285,7 +279,7 @@ def _by_rows(margin_fn, loop: np.ndarray, members: int) -> np.ndarray:
 def _quadratic_edges(tpl: Template, k: int, j: int, phase: np.ndarray) -> np.ndarray:
     """Magnitudes (dB) where some member's quadratic changes sign: one row per phase (nan: none)."""
     a, b, c, d = (x[:, j][:, None] for x in tpl.coeffs[k])
-    w2 = tpl.level[k][j] ** 2
+    w2 = 10.0 ** (tpl.level[k][j] / 10.0)  # |W|²
     e = np.exp(1j * np.radians(phase))[None, :]
     qa = np.abs(b) ** 2 - w2 * np.abs(d) ** 2 + 0 * e.real
     qb = 2 * np.real((np.conj(a) * b - w2 * np.conj(c) * d) * e)
@@ -398,7 +392,7 @@ def compute_bounds(spec: Spec, design: dict, settings: ViewSettings | None = Non
                 per_spec[item.name].append(Bound(item.name, float(w), phase, [[(-np.inf, np.inf)] for _ in phase],
                                                  applies=False))
                 continue
-            if item.kind == "spread":
+            if kind_of(item).responses == 2:  # members coupled: no closed form per member
                 edges = _spread_edges(tpl, k, j, phase, st.magnitude_range_db)
             else:
                 edges = _quadratic_edges(tpl, k, j, phase)

@@ -1,0 +1,146 @@
+"""What every generic spec kind provides, and the helpers the kinds share.
+
+A generic kind says how one closed-loop expression ``f`` is judged against its bound(s). The
+margin (dB, positive where the spec holds) is a *linear* function of the allowed level and of
+one or two member responses ``20·log10|f|``, so the same :meth:`Kind.margin` serves the
+checker's floats and arrays, the certifier's intervals and their gradients. The rest is what
+the optimizer and the checker need of a kind: which member extremes bind, its rows in the
+sampled NLP, which samples enter the exchange, and a proven violation from enclosures.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+ROWS_PER_FREQUENCY = 4
+"""Members per frequency and spec that enter the NLP at once (the worst ones)."""
+
+
+def local_minima_rows(m: np.ndarray, below: float) -> np.ndarray:
+    """Flat indices of the per-member local minima along frequency of ``m`` that are below ``below``."""
+    left = np.concatenate([np.full((m.shape[0], 1), np.inf), m[:, :-1]], axis=1)
+    right = np.concatenate([m[:, 1:], np.full((m.shape[0], 1), np.inf)], axis=1)
+    return np.flatnonzero((m <= left) & (m <= right) & (m < below))
+
+
+class Kind:
+    """A generic spec kind (``upper``, ``lower``, ``spread``).
+
+    Attributes
+    ----------
+    name : str
+        The ``kind:`` value in a spec.
+    bound_keys : tuple of str
+        The spec keys that hold its bounds (magnitudes, expressions in ``s``), in the order
+        :meth:`allowed` takes their values.
+    extremes : tuple of str
+        The member extremes of ``20·log10|f|`` (``"max"``, ``"min"``) that enter
+        :meth:`margin`, in its order: the worst member(s) at one frequency.
+    takes_bound_db : bool
+        Whether a constant ``bound_db:`` (dB) may stand for ``bound:``.
+    meaning : str
+        One line for the docs and the report.
+    """
+
+    name: str = ""
+    bound_keys: tuple = ()
+    extremes: tuple = ()
+    takes_bound_db: bool = False
+    meaning: str = ""
+
+    @property
+    def responses(self) -> int:
+        """How many member responses one margin compares (1: a bound; 2: a spread between two)."""
+        return len(self.extremes)
+
+    def allowed(self, bounds: list):
+        """The allowed level (dB) from the bounds' ``20·log10|B|``, in :attr:`bound_keys` order."""
+        raise NotImplementedError
+
+    def margin(self, allowed, responses: list):
+        """Margin (dB) of the responses ``20·log10|f|`` (one per entry of :attr:`extremes`).
+
+        Linear in its arguments: valid for floats, arrays, intervals and gradients alike.
+        """
+        raise NotImplementedError
+
+    def tightened(self, allowed, backoff):
+        """The allowed level whose margins are ``backoff`` dB smaller."""
+        raise NotImplementedError
+
+    def bound_nodes(self, item) -> list:
+        """The item's bound expressions, in :attr:`bound_keys` order."""
+        return [getattr(item, key) for key in self.bound_keys]
+
+    def worst(self, allowed, fmax, fmin, imax, imin) -> tuple:
+        """Worst margin over members at each frequency, and the binding member(s).
+
+        Parameters
+        ----------
+        allowed : array
+            :meth:`allowed` at each frequency.
+        fmax, fmin : array
+            The largest and smallest ``20·log10|f|`` over the members.
+        imax, imin : array
+            The members where they occur.
+
+        Returns
+        -------
+        tuple
+            ``(margin, member, second member or None)``.
+        """
+        pick = {"max": (fmax, imax), "min": (fmin, imin)}
+        chosen = [pick[e] for e in self.extremes]
+        members = [i for _, i in chosen] + [None]
+        return self.margin(allowed, [f for f, _ in chosen]), members[0], members[1]
+
+    def sample_margins(self, allowed: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Margins (dB) of sampled values ``f`` (members × frequencies): per sample when one
+        member is judged alone, per frequency otherwise."""
+        raise NotImplementedError
+
+    def nlp_rows(self, builder, k: int, ss, act: np.ndarray, q: np.ndarray) -> None:
+        """Add the rows of spec ``k``'s active samples ``act`` to an active-set NLP.
+
+        ``builder`` is the :class:`~qftopt.synthesis.active_nlp.ActiveNLP` being built (its
+        ``rows``, ``keys``, ``new_variables``, ``epi_layout``, ``least_violation``); ``q`` are
+        the samples' positions in its value vector, ``ss`` the spec's sample set.
+        """
+        raise NotImplementedError
+
+    def select(self, ss, f: np.ndarray, near_db: float, lv: float, spread_k: int) -> np.ndarray:
+        """Flat sample indices of ``ss`` (values ``f`` at the current design) that bind or nearly
+        bind: margins below ``near_db`` once ``lv`` is added."""
+        raise NotImplementedError
+
+    def proof_rows(self, n_omega: int, rows: np.ndarray, margins: np.ndarray, limit: int,
+                   members: int) -> tuple:
+        """The binding samples an infeasibility proof encloses, at most ``limit``.
+
+        Returns ``(columns, n_members, rows)``: the frequency column of each proof sample set's
+        frequency, its member count and the flat sample rows, member-major.
+        """
+        raise NotImplementedError
+
+    def violation_bound(self, allowed: np.ndarray, enclose: Callable, n_members: int, n_omega: int,
+                        rows) -> tuple:
+        """A proven lower bound of the largest violation (dB) over boxes of designs.
+
+        Parameters
+        ----------
+        allowed : array, shape (n_omega,)
+        enclose : callable
+            ``enclose(idx) → (f_lo, f_hi)``, shape (boxes, len(idx)): bounds of ``20·log10|f|``
+            of the flat samples ``idx`` over each box.
+        rows : array or None
+            The samples (or frequency columns) to use; all when ``None``.
+
+        Returns
+        -------
+        tuple
+            ``(v, where)``: per box and candidate the bound (shape (boxes, candidates)), and the
+            sample (or column) of each candidate; ``None`` when there are none.
+        """
+        raise NotImplementedError

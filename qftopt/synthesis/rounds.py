@@ -17,6 +17,7 @@ The verdict is always the full checker's (:func:`qftopt.verify.check.check`), ne
 from __future__ import annotations
 
 import dataclasses
+import enum
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -422,6 +423,8 @@ class _Solver:
         self.probes = [lo + 0.37 * (hi - lo), lo + 0.81 * (hi - lo)]
         self._stable_starts = None
         self.best_degree: tuple = (-np.inf, None)
+        self.screen = None           # the global phase's screening (global_search.Screen), once run
+        self.nyquist_missed = None   # fewest members left with the wrong Nyquist count, once searched
 
     def stability_set(self, x: np.ndarray) -> StabilitySet:
         """The stability rows of the sampled members, normalized at ``x`` (the last few kept)."""
@@ -461,12 +464,11 @@ class _Solver:
             if deg >= cap * (1 - 1e-6):
                 break
         if self.nyquist is not None:
-            screened = getattr(self, "screen", None)
-            cands = list(screened.x) if screened is not None else []
+            cands = list(self.screen.x) if self.screen is not None else []
             x, missed = nyquist_start.stabilizing_start(self.nyquist, self.samples.family, x, self.scaling.bounds(),
                                                         cands + self.nyquist.references,
                                                         dict(self.options.ipopt, max_iter=100))
-            self.nyquist_missed = min(missed, getattr(self, "nyquist_missed", missed))
+            self.nyquist_missed = missed if self.nyquist_missed is None else min(missed, self.nyquist_missed)
             deg = self.stability_set(x).degree(x)
         return x, deg
 
@@ -822,8 +824,42 @@ def solve(spec_or_path: Any, **options) -> Result:
     return _Run(spec, opts).run()
 
 
+class Phase(enum.Enum):
+    """The phases of a synthesis run (:meth:`_Run._run` steps through them).
+
+    ``MINIMIZE`` → ``REFERENCES`` when a design meets the samples, else ``FEASIBILITY``;
+    ``REFERENCES`` → ``DONE``; ``FEASIBILITY`` → ``MINIMIZE_FEASIBLE`` when some start's least
+    violation reaches 0, else ``LEAST_VIOLATION``; ``MINIMIZE_FEASIBLE`` → ``DONE``, or
+    ``LEAST_VIOLATION`` when it finds nothing; ``LEAST_VIOLATION`` → ``MINIMIZE_LEAST`` when the
+    checker finds the least-violation design meets every spec, else ``DONE``;
+    ``MINIMIZE_LEAST`` → ``DONE``.
+    """
+
+    MINIMIZE = "minimize"                    # multi-start, then exchange rounds
+    REFERENCES = "references"                # never above a reference design the checker accepts
+    FEASIBILITY = "feasibility"              # least violation over the starts: are the samples feasible?
+    MINIMIZE_FEASIBLE = "minimize_feasible"  # minimize from the feasible point found
+    LEAST_VIOLATION = "least_violation"      # minimize the largest violation, with exchange rounds
+    MINIMIZE_LEAST = "minimize_least"        # the least-violation design meets every spec: minimize from it
+    DONE = "done"
+
+
+class Check(enum.Enum):
+    """The checks of the exchange rounds in :meth:`_Run._minimize`.
+
+    ``QUICK`` (few random members, no loop margins) met → ``VERDICT``; ``VERDICT`` (the spec's
+    own settings, on members the exchange never used) met → the design is accepted and polished
+    (re-solved on the samples so far): a lower objective → ``QUICK``, else the rounds end. A
+    check not met adds its critical points and re-solves: the next check is ``VERDICT`` after a
+    near miss or a ``VERDICT``, else ``QUICK``.
+    """
+
+    QUICK = "quick"
+    VERDICT = "verdict"
+
+
 class _Run:
-    """One run of the synthesis (keeps the state the rounds share)."""
+    """One run of the synthesis: the state the phases share, every attribute set here."""
 
     def __init__(self, spec: Spec, opts: SolveOptions):
         self.spec, self.opts = spec, opts
@@ -832,6 +868,16 @@ class _Run:
         self.report: CheckReport | None = None
         self.best_verified = None  # scaled design of the best fully verified point so far
         self.last_x = None
+        self.phase = Phase.MINIMIZE
+        self.x = None              # the current answer (scaled)
+        self.status, self.message = "not_verified", ""
+        self.least = None          # the least-violation phase's sampled violation (dB), when it ran
+        self.lv_start = None       # (x, info) the least-violation phase starts from, or None
+        self.stalled = False       # the last rounds ended with their critical points already sampled
+        self.lv_converged, self.lv_sampled = True, None
+        self.no_stabilizer: NoStabilizer | None = None
+        self.proof: Proof | None = None
+        self._references: _ReferenceChecks | None = None
         s = spec.check
         # Between rounds: fewer random members, no loop margins, no instability search (they do
         # not enter the verdict).
@@ -894,36 +940,63 @@ class _Run:
         return result
 
     def _run(self) -> Result:
-        status, message, least, x = "not_verified", "", None, None
         self._references = _ReferenceChecks(self.spec, self.reference_settings, self.opts.parallel)
-        self.no_stabilizer = None
+        steps = {Phase.MINIMIZE: self._phase_minimize, Phase.REFERENCES: self._phase_references,
+                 Phase.FEASIBILITY: self._phase_feasibility, Phase.MINIMIZE_FEASIBLE: self._phase_minimize_feasible,
+                 Phase.LEAST_VIOLATION: self._phase_least_violation, Phase.MINIMIZE_LEAST: self._phase_minimize_least}
         try:
-            x = self._minimize()
-            if x is not None:
-                x = self._not_above_references(x)
-            if x is None:  # no start reached a design that meets the samples
-                start = self._phase1()
-                x = self._minimize(start[0]) if start is not None and start[1]["t"] <= 0 else None
-                if x is None:
-                    x, least = self._least_violation(start if start is not None and start[1]["t"] > 0 else None)
-                    status = "not_found"
-                    if x is not None and self.report is not None and _goal_met(self.report, self.opts.mode):
-                        # the least-violation design meets every spec: the problem is feasible
-                        x_min = self._minimize(x)
-                        x, status, least = (x if x_min is None else x_min), "not_verified", None
+            while self.phase is not Phase.DONE:
+                self.phase = steps[self.phase]()
         except NoStabilizer as err:
             self.no_stabilizer = err
             # a pole no tunable moves is a proof (on that sampled member); a degree never reached is not
-            x, status = err.x, ("infeasible" if err.stability is not None else "not_found")
+            self.x, self.status = err.x, ("infeasible" if err.stability is not None else "not_found")
         except KeyboardInterrupt:
-            status = "interrupted"
+            self.status = "interrupted"
             if self.best_verified is not None:
-                x = self.best_verified
-                message = "interrupted by the user; returning the best design the checker verified so far"
+                self.x = self.best_verified
+                self.message = "interrupted by the user; returning the best design the checker verified so far"
             else:
-                x = self.last_x
-                message = "interrupted by the user before any design was verified; the checker judged the last iterate"
-        return self._result(x, status, message, least)
+                self.x = self.last_x
+                self.message = ("interrupted by the user before any design was verified; the checker judged the "
+                                "last iterate")
+        return self._result(self.x, self.status, self.message, self.least)
+
+    def _phase_minimize(self) -> Phase:
+        self.x = self._minimize()
+        return Phase.REFERENCES if self.x is not None else Phase.FEASIBILITY
+
+    def _phase_references(self) -> Phase:
+        self.x = self._not_above_references(self.x)
+        return Phase.DONE
+
+    def _phase_feasibility(self) -> Phase:
+        start = self._phase1()
+        if start is not None and start[1]["t"] <= 0:
+            self.lv_start = start
+            return Phase.MINIMIZE_FEASIBLE
+        self.lv_start = start  # a least-violation point to go on from, or None
+        return Phase.LEAST_VIOLATION
+
+    def _phase_minimize_feasible(self) -> Phase:
+        self.x = self._minimize(self.lv_start[0])
+        if self.x is not None:
+            return Phase.DONE
+        self.lv_start = None  # the feasible point led nowhere: the least-violation phase starts afresh
+        return Phase.LEAST_VIOLATION
+
+    def _phase_least_violation(self) -> Phase:
+        self.x, self.least = self._least_violation(self.lv_start)
+        self.status = "not_found"
+        if self.x is not None and self.report is not None and _goal_met(self.report, self.opts.mode):
+            return Phase.MINIMIZE_LEAST  # the least-violation design meets every spec: the problem is feasible
+        return Phase.DONE
+
+    def _phase_minimize_least(self) -> Phase:
+        x_min = self._minimize(self.x)
+        self.x = self.x if x_min is None else x_min
+        self.status, self.least = "not_verified", None
+        return Phase.DONE
 
     def _not_above_references(self, x: np.ndarray) -> np.ndarray:
         """The optimum, or better: never above a reference design the checker accepts.
@@ -999,32 +1072,33 @@ class _Run:
             return None
         objective = self.solver.objective
         best = None  # (objective, x, report) of the best design the verdict accepted
-        final = False
+        state = Check.QUICK
         for _ in range(self.opts.max_rounds):
             t_start = time.perf_counter()
-            settings = self._verdict_settings() if final else self.quick
-            report = check(self.spec, self.solver.scaling.to_design(x), settings)
-            if final:
+            report = check(self.spec, self.solver.scaling.to_design(x),
+                           self._verdict_settings() if state is Check.VERDICT else self.quick)
+            if state is Check.VERDICT:
                 self.verdicts.append(report)
             self._progress(x, report, "minimize", t_start)
             self.report = report
             if _goal_met(report, self.opts.mode):
-                if not final:
-                    final = True  # the verdict: the spec's own checker settings, on unseen members
+                if state is Check.QUICK:
+                    state = Check.VERDICT  # the spec's own checker settings, on unseen members
                     continue
-                value = float(objective(x))
+                value = float(objective(x))  # accepted: polish it
                 if best is None or value < best[0]:
                     best = (value, x, report)
                 x_new, info = self.solver.local_solve(x, False)
                 if not info["feasible"] or info["objective"] >= value - POLISH_RTOL * abs(value):
                     break
-                x, final = x_new, False
+                x, state = x_new, Check.QUICK
                 continue
+            # not met: exchange
             if self._add_critical(report, 0.02) == 0 or self.solver.time_left() <= 0:
                 self.stalled = best is None
                 break
             if _goal_margin(report, self.opts.mode) >= -NEAR_MISS_TOLERANCES * report.tolerance_db:
-                final = True  # a near miss: the re-solve is judged by the verdict
+                state = Check.VERDICT  # a near miss: the re-solve is judged by the verdict
             x_new, info = self.solver.local_solve(x, False)
             if not info["feasible"]:  # Ipopt lost its way from outside the new samples: feasibility first
                 x_new, info = self.solver.local_solve(x, False, feasibility_first=True)
@@ -1092,7 +1166,7 @@ class _Run:
                 if r.worst_margin_db < -report.tolerance_db:
                     binding.append({"spec": r.name, "label": r.label, "margin_db": r.worst_margin_db,
                                     "omega": r.omega, "member": r.member, "member_low": r.member_low})
-            if getattr(self, "lv_converged", True) or self.lv_sampled is None:
+            if self.lv_converged or self.lv_sampled is None:
                 amount = (f"the least largest violation found is {least_db:.3f} dB (checker, on the "
                           "least-violation design)")
             else:
@@ -1189,7 +1263,7 @@ class _Run:
                     "is stable")
         if len(self.rounds) >= self.opts.max_rounds:
             why = f"after the round limit (solve.max_rounds = {self.opts.max_rounds})"
-        elif getattr(self, "stalled", False):
+        elif self.stalled:
             why = "the checker's critical points are already sampled and the optimizer's design still misses them"
         else:
             why = "the last re-solve found no design that meets the samples"
@@ -1212,9 +1286,9 @@ class _Run:
         binding = [{"spec": "stability", "label": "closed-loop stability",
                     "condition": "no stabilizing controller found", "margin_db": float("nan"),
                     "omega": float("nan"), "member": None, "member_low": None}]
-        screened = getattr(self.solver, "screen", None)
+        screened = self.solver.screen
         where = f"{len(screened.x)} screened points of the box and " if screened is not None else ""
-        missed = getattr(self.solver, "nyquist_missed", None)
+        missed = self.solver.nyquist_missed
         if missed:
             n = len(self.solver.samples.family)
             return binding, (f"no stabilizing controller found in this structure: over {where}a search of the "
@@ -1252,6 +1326,7 @@ class _ReferenceChecks:
         self.spec, self.settings = spec, settings
         self.future = None
         self.pool = None
+        self._reports = None
         if parallel and spec.reference_designs:
             try:
                 import multiprocessing
@@ -1264,7 +1339,7 @@ class _ReferenceChecks:
 
     def result(self) -> dict:
         """Name → CheckReport of every reference design (computed once)."""
-        if getattr(self, "_reports", None) is not None:
+        if self._reports is not None:
             return self._reports
         if self.future is not None:
             try:
@@ -1274,7 +1349,7 @@ class _ReferenceChecks:
             finally:
                 self.pool.shutdown(wait=True, cancel_futures=True)
                 self.future = None
-        if getattr(self, "_reports", None) is None:
+        if self._reports is None:
             self._reports = check_many(self.spec, self.spec.reference_designs, self.settings)
         return self._reports
 

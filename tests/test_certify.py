@@ -177,3 +177,36 @@ def test_the_paper_hand_design_is_certified_near_its_sampled_margin():
     cert = certify(spec, spec.reference_designs["hand"], CertifySettings(executor="serial"))
     assert cert.status == "certified"
     assert 0.062 - 0.05 <= cert.worst_margin_lower_bound_db <= 0.062
+
+
+def _spread_servo() -> dict:
+    """The shared PI servo with a tracking spread on T: its allowed spread 20log|U/L| from
+    U = 1.6/(s/3 + 1), L = 1/(s/1.5 + 1)² is about 4 dB at low frequency and grows above 1.5 rad/s."""
+    from servo_spec import SMALL
+
+    spec = dict(SMALL, specs=[{"name": "spread", "kind": "spread", "expr": "T", "upper": "1.6/(s/3 + 1)",
+                               "lower": "1/(s/1.5 + 1)**2", "omega": {"min": 0.1, "max": 10}}])
+    spec["certify"] = {"executor": "serial", "gap_db": 0.02}
+    return spec
+
+
+def test_a_spread_is_certified_term_by_term_within_the_gap_of_dense_sampling():
+    """The separable search (qftopt/certify/separable.py) bounds a spread from one member's box
+    per term: its proven bound is never above the spread margin of a dense sample of the family
+    (every pair of 21 x 21 members, including the vertices, on 400 frequencies), and ends within
+    the gap (0.02 dB) plus the sampling's own coarseness (0.03 dB) of it."""
+    spec = load_spec(_spread_servo())
+    design = {"Kp": 8.0, "Ki": 6.0}
+    cert = certify(spec, design)
+    s = cert.specs["spread"]
+    k, tau = np.meshgrid(np.linspace(1, 4, 21), np.linspace(0.05, 0.2, 21))
+    fam = mem.from_uncertain(spec, spec.scenario_names[0], {"K": k.ravel(), "tau": tau.ravel()}, "test")
+    w = np.geomspace(0.1, 10, 400)
+    f = db(frequency_response(spec, fam, design, {"T": spec.specs[0].expr}, w)["T"])
+    allowed = db(frequency_response(spec, fam, design, {"u": spec.specs[0].upper}, w)["u"])[0] \
+        - db(frequency_response(spec, fam, design, {"l": spec.specs[0].lower}, w)["l"])[0]
+    sampled = float(np.min(allowed - (f.max(axis=0) - f.min(axis=0))))
+    assert cert.status == "certified" and s["status"] == "certified"
+    assert s["lower_bound_db"] <= sampled + 1e-9
+    assert s["lower_bound_db"] >= sampled - 0.05
+    assert s["worst_evaluated_db"] >= s["lower_bound_db"]

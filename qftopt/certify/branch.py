@@ -37,17 +37,12 @@ def enclose_task(target, lo, hi):
     return target.enclose(lo, hi)
 
 
-def split(lo: np.ndarray, hi: np.ndarray, smear: np.ndarray, full: np.ndarray, full_omega=None) -> tuple:
-    """Halve each box across its costliest coordinate.
+def split_dimension(lo: np.ndarray, hi: np.ndarray, smear: np.ndarray, full: np.ndarray, full_omega=None) -> np.ndarray:
+    """The coordinate :func:`split` halves for each box.
 
     Where a smear is not finite (the bound is not yet informative), the coordinate widest
-    relative to the whole box is halved instead, the frequency first while it spans more than
-    :data:`OMEGA_CELL` decades (``full_omega``: the whole range).
-
-    Returns
-    -------
-    tuple
-        ``(lo, hi)`` of the children, the two halves of box ``i`` at rows ``2i`` and ``2i + 1``.
+    relative to the whole box, the frequency first while it spans more than
+    :data:`OMEGA_CELL` decades (``full_omega``: the whole range); else the largest smear.
     """
     width = hi - lo
     rel = width / np.where(full > 0, full, 1.0)
@@ -59,13 +54,28 @@ def split(lo: np.ndarray, hi: np.ndarray, smear: np.ndarray, full: np.ndarray, f
         rel[:, -1] = np.where(~(decades <= OMEGA_CELL), np.inf, rel[:, -1])
     finite = np.all(np.isfinite(smear), axis=1) & np.any(smear > 0, axis=1)
     score = np.where(finite[:, None], np.where(width > 0, smear, -1.0), rel)
-    dim = np.argmax(score, axis=1)
+    return np.argmax(score, axis=1)
+
+
+def halve(lo: np.ndarray, hi: np.ndarray, dim: np.ndarray) -> tuple:
+    """Each box cut in two across coordinate ``dim``: box ``i``'s halves at rows ``2i``, ``2i + 1``."""
     rows = np.arange(len(lo))
     cut = 0.5 * lo[rows, dim] + 0.5 * hi[rows, dim]
     lo2, hi2 = np.repeat(lo, 2, axis=0), np.repeat(hi, 2, axis=0)
     hi2[2 * rows, dim] = cut
     lo2[2 * rows + 1, dim] = cut
     return lo2, hi2
+
+
+def split(lo: np.ndarray, hi: np.ndarray, smear: np.ndarray, full: np.ndarray, full_omega=None) -> tuple:
+    """Halve each box across its costliest coordinate (:func:`split_dimension`).
+
+    Returns
+    -------
+    tuple
+        ``(lo, hi)`` of the children, the two halves of box ``i`` at rows ``2i`` and ``2i + 1``.
+    """
+    return halve(lo, hi, split_dimension(lo, hi, smear, full, full_omega))
 
 
 def initial_boxes(lo: np.ndarray, hi: np.ndarray, cells_per_decade: int = CELLS_PER_DECADE) -> tuple:

@@ -157,6 +157,9 @@ class MarginTarget:
     item: object
     scopes: list
     forms: list | None = None
+    part: str | None = None
+    """One term of a separable margin (:meth:`qftopt.kinds.base.Kind.part`) on one scope, or
+    ``None``: the whole margin."""
 
     @property
     def k(self) -> int:
@@ -209,10 +212,22 @@ class MarginTarget:
         kind = kind_of(item)
         bs = [_db_jet(ex.evaluate(node, JETS, bleaf), d, n) for node in kind.bound_nodes(item)]
         allowed = kind.allowed([b[0] for b in bs])
+        if self.part is not None:
+            val = kind.part(self.part, allowed, fs[0][0])
+            if not grad:
+                return val, None
+            return val, kind.part(self.part, kind.allowed([b[1] for b in bs]), fs[0][1])
         val = kind.margin(allowed, [f[0] for f in fs])
         if not grad:
             return val, None
         return val, kind.margin(kind.allowed([b[1] for b in bs]), [f[1] for f in fs])
+
+    def value_at(self, points: np.ndarray) -> np.ndarray:
+        """The margin at ``points`` (shape ``(n, dims)``), as the upper end of its enclosure (dB)."""
+        p = np.ascontiguousarray(points.T)
+        with np.errstate(all="ignore"):
+            val, _ = self._margin(p, p, False)
+        return np.where(np.isnan(val.hi), np.inf, _bcast(val.hi, p.shape[1:]))
 
     def enclose(self, lo: np.ndarray, hi: np.ndarray) -> dict:
         """Bounds of the margin on ``n`` boxes.

@@ -28,6 +28,7 @@ from qftopt.kinds import kind_of
 from qftopt.spec import members as mem
 from qftopt.spec.format import CertifySettings, load_spec
 from qftopt.certify.branch import MarginSearch
+from qftopt.certify.separable import SeparableSearch
 from qftopt.certify.enclose import MarginTarget, Scope
 from qftopt.certify.executor import make_executor
 from qftopt.certify.polynomial import NotPolynomial, normal_form
@@ -188,10 +189,17 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
             continue
         fs = {s: form(item.expr_name, item.expr, s) for s in scopes}
         # one target per tuple of scenarios the kind compares (a spread: the high and the low member's)
+        kind = kind_of(item)
         targets = [MarginTarget(item, [scopes[a] for a in combo],
                                 [fs[a] for a in combo] if all(fs[a] for a in combo) else None)
-                   for combo in itertools.product(scopes, repeat=kind_of(item).responses)]
-        margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db, floor=-tol)
+                   for combo in itertools.product(scopes, repeat=kind.responses)]
+        if len(kind.parts) == 2:  # a separable margin: each term over one member's box
+            terms = [[MarginTarget(item, [scopes[a]], [fs[a]] if fs[a] else None, part=p) for a in scopes]
+                     for p in kind.parts]
+            margin_searches[item.name] = SeparableSearch(item.name, terms, targets, gap=settings.gap_db,
+                                                         floor=-tol)
+        else:
+            margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db, floor=-tol)
     stab_searches: dict = {}
     stab_notes: dict = {}
     seen: dict = {}

@@ -49,6 +49,9 @@ class Kind:
     extremes: tuple = ()
     takes_bound_db: bool = False
     meaning: str = ""
+    parts: tuple = ()
+    """Names of the terms of a separable margin, one per response (see :meth:`part`); empty
+    when the margin is not split."""
 
     @property
     def responses(self) -> int:
@@ -64,6 +67,12 @@ class Kind:
 
         Linear in its arguments: valid for floats, arrays, intervals and gradients alike.
         """
+        raise NotImplementedError
+
+    def part(self, name: str, allowed, response):
+        """One term of a separable margin: ``margin(allowed, [r_1, r_2, ...])`` is the sum of
+        ``part(parts[i], allowed, r_i)``, so its minimum over members taken independently is the
+        sum of the terms' minima (a certifier can bound each over one member's box)."""
         raise NotImplementedError
 
     def tightened(self, allowed, backoff):

@@ -20,12 +20,17 @@ class Spread(Kind):
     bound_keys = ("upper", "lower")
     extremes = ("max", "min")
     meaning = "max − min of 20log|f| over members ≤ 20log(|upper|/|lower|)"
+    parts = ("high", "low")
 
     def allowed(self, bounds: list):
         return bounds[0] - bounds[1]
 
     def margin(self, allowed, responses: list):
         return allowed - (responses[0] - responses[1])
+
+    def part(self, name: str, allowed, response):
+        # allowed − (r_high − r_low) = (allowed − r_high) + r_low
+        return allowed - response if name == "high" else response
 
     def tightened(self, allowed, backoff):
         return allowed - backoff

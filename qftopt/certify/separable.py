@@ -1,0 +1,254 @@
+"""Branch and bound on a separable margin: one member's box per term, not their product.
+
+A spread's margin ``allowed(ω) − 20log|f(θ_p, ω)| + 20log|f(θ_q, ω)|`` is the sum of a
+*high* term ``allowed − 20log|f(θ_p)|`` and a *low* term ``20log|f(θ_q)|``
+(:meth:`qftopt.kinds.base.Kind.part`), each a function of one member. On a frequency
+interval, its minimum over the pairs is at least the sum of the terms' minima over the
+members, so each term is bounded over boxes of one member's parameters (``k + 1``
+coordinates with ω, not ``2k + 1``): a budget of boxes halves each coordinate about twice as
+often.
+
+The frequency range is cut into *cells*; every box of either term (and of every scenario)
+spans its cell's whole frequency interval. A cell's proven bound is the smallest lower bound
+of its high boxes plus the smallest of its low boxes. A round takes the open cells with the
+lowest bounds (below ``floor``, or more than ``gap`` below the smallest evaluated margin, as
+:class:`~qftopt.certify.branch.MarginSearch`) and halves the high and the low box that give
+each one's bound across their costliest parameter; where that is the frequency, the cell
+itself is halved, every box of it with it. Boxes are never dropped, so the proven bound is the
+smallest cell bound. The evaluated margin of a cell is its two binding boxes' centred points
+as a pair, at the high point's frequency. Ordered by value and then by creation, so a budget
+in boxes gives the same answer on any executor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from qftopt.certify.branch import CHUNK, enclose_task, halve, initial_boxes, split_dimension
+
+PAIR_POINTS = 8
+"""Cells per round whose two binding boxes are evaluated as a pair (candidate counterexamples)."""
+
+@dataclass
+class SeparableSearch:
+    """The branch and bound of one separable spec over its terms' boxes.
+
+    Parameters
+    ----------
+    name : str
+        The spec.
+    terms : list of list of MarginTarget
+        Per term (two: high, low), one target per scenario (``part`` set), scenarios in one order.
+    targets : list of MarginTarget
+        The pair targets (high scenario × low scenario, high major): what a counterexample is
+        reported on (``best_point`` indexes them).
+    gap, floor, batch : float, float, int
+        As :class:`~qftopt.certify.branch.MarginSearch` (``batch``: boxes halved per round).
+    """
+
+    name: str
+    terms: list
+    targets: list
+    gap: float = 0.02
+    floor: float = -math.inf
+    batch: int = 256
+    boxes: int = 0
+    best_ub: float = math.inf
+    best_point: tuple | None = None
+    _started: bool = False
+    _pending: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self._full = [[np.subtract(*t.box()[::-1]) for t in term] for term in self.terms]
+        lo, hi = self.terms[0][0].box()
+        self._omega = (lo[-1], hi[-1])
+        dims = len(lo)
+        self._b = {"term": np.zeros(0, int), "t": np.zeros(0, int), "cell": np.zeros(0, int),
+                   "lo": np.zeros((0, dims)), "hi": np.zeros((0, dims)), "lb": np.zeros(0),
+                   "point": np.zeros((0, dims)), "smear": np.zeros((0, dims)), "id": np.zeros(0, int)}
+        cell_lo, cell_hi = initial_boxes(lo, hi)
+        self._cells = np.stack([cell_lo[:, -1], cell_hi[:, -1]], axis=1)  # (cells, 2): ω interval
+        self._next_id = 0
+        self._env = None
+
+    # ------------------------------------------------------------------ the cells' bounds
+    def _envelope(self) -> dict:
+        """Per cell: each term's smallest lower bound and its box, and their sum."""
+        if self._env is not None:
+            return self._env
+        b = self._b
+        n_c = len(self._cells)
+        lb = np.where(np.isnan(b["lb"]), -np.inf, b["lb"])
+        terms = np.full((2, n_c), np.inf)
+        arg = np.full((2, n_c), -1, dtype=int)
+        order = np.lexsort((b["id"], lb, b["cell"], b["term"]))  # per (term, cell): the lowest bound first
+        key = b["term"][order] * n_c + b["cell"][order]
+        first = order[np.flatnonzero(np.r_[True, key[1:] != key[:-1]])] if len(key) else np.zeros(0, int)
+        terms[b["term"][first], b["cell"][first]] = lb[first]
+        arg[b["term"][first], b["cell"][first]] = first
+        bound = terms[0] + terms[1]
+        self._env = {"bound": np.where(np.isnan(bound), -np.inf, bound), "terms": terms, "arg": arg}
+        return self._env
+
+    def _open(self) -> np.ndarray:
+        """The cells still to refine, lowest bound first."""
+        bound = self._envelope()["bound"]
+        keep = (bound < self.best_ub - self.gap) | ((bound < self.floor) & (self.best_ub >= self.floor))
+        idx = np.flatnonzero(keep)
+        return idx[np.lexsort((idx, bound[idx]))]
+
+    @property
+    def done(self) -> bool:
+        """Nothing left to refine."""
+        return self._started and not self._pending and len(self._open()) == 0
+
+    @property
+    def lower_bound(self) -> float:
+        """The proven lower bound of the worst margin so far (dB)."""
+        if not self._started or not len(self._b["lb"]):
+            return -math.inf
+        return float(np.min(self._envelope()["bound"]))
+
+    # ------------------------------------------------------------------ rounds
+    def tasks(self) -> list:
+        """The next round's tasks (empty when done): the first round encloses the initial boxes."""
+        parts = []  # (term, t, cell of each box, lo, hi)
+        if not self._started:
+            for term, targets in enumerate(self.terms):
+                for t, target in enumerate(targets):
+                    lo, hi = initial_boxes(*target.box())
+                    parts.append((term, t, np.arange(len(lo)), lo, hi))
+            self._started = True
+        else:
+            open_cells = self._open()
+            if not len(open_cells):
+                return []
+            b, arg = self._b, self._envelope()["arg"]
+            halve_boxes, halve_cells, count = [], [], 0
+            for c in open_cells:
+                pair = [int(j) for j in arg[:, c] if j >= 0]
+                dims = [int(split_dimension(b["lo"][[j]], b["hi"][[j]], b["smear"][[j]],
+                                            self._full[b["term"][j]][b["t"][j]], self._omega)[0]) for j in pair]
+                if any(d == b["lo"].shape[1] - 1 for d in dims):
+                    halve_cells.append(int(c))
+                    count += 2 * int(np.sum(b["cell"] == c))
+                else:
+                    halve_boxes += [(j, d) for j, d in zip(pair, dims)]
+                    count += 2 * len(pair)
+                if count >= 2 * self.batch:
+                    break
+            drop = np.zeros(len(b["lb"]), dtype=bool)
+            if halve_boxes:
+                j = np.array([x for x, _ in halve_boxes], dtype=int)
+                d = np.array([y for _, y in halve_boxes], dtype=int)
+                drop[j] = True
+                lo, hi = halve(b["lo"][j], b["hi"][j], d)
+                for term in range(2):
+                    for t in range(len(self.terms[term])):
+                        sel = np.repeat((b["term"][j] == term) & (b["t"][j] == t), 2)
+                        if np.any(sel):
+                            parts.append((term, t, np.repeat(b["cell"][j], 2)[sel], lo[sel], hi[sel]))
+            for c in halve_cells:
+                w_lo, w_hi = self._cells[c]
+                cut = 0.5 * w_lo + 0.5 * w_hi
+                self._cells[c] = (w_lo, cut)
+                self._cells = np.vstack([self._cells, [[cut, w_hi]]])
+                new = len(self._cells) - 1
+                members = np.flatnonzero(b["cell"] == c)
+                drop[members] = True
+                for term in range(2):
+                    for t in range(len(self.terms[term])):
+                        sel = members[(b["term"][members] == term) & (b["t"][members] == t)]
+                        if not len(sel):
+                            continue
+                        lo = np.concatenate([b["lo"][sel], b["lo"][sel]])
+                        hi = np.concatenate([b["hi"][sel], b["hi"][sel]])
+                        hi[:len(sel), -1] = cut
+                        lo[len(sel):, -1] = cut
+                        parts.append((term, t, np.r_[np.full(len(sel), c), np.full(len(sel), new)], lo, hi))
+            self._b = {key: v[~drop] for key, v in b.items()}
+            self._env = None
+        self._pending = []
+        tasks = []
+        for term, t, cells, lo, hi in parts:
+            target = self.terms[term][t]
+            for start in range(0, len(lo), CHUNK):
+                sl = slice(start, start + CHUNK)
+                self._pending.append((term, t, cells[sl], lo[sl], hi[sl]))
+                tasks.append((enclose_task, (target, lo[sl], hi[sl])))
+        return tasks
+
+    def absorb(self, results: list) -> None:
+        """Take the enclosures of the last round's tasks (in task order)."""
+        add = {key: [v] for key, v in self._b.items()}
+        for (term, t, cells, lo, hi), r in zip(self._pending, results):
+            n = len(lo)
+            self.boxes += n
+            add["term"].append(np.full(n, term))
+            add["t"].append(np.full(n, t))
+            add["cell"].append(np.asarray(cells, dtype=int))
+            add["lo"].append(lo)
+            add["hi"].append(hi)
+            add["lb"].append(np.asarray(r["lb"], dtype=float))
+            add["point"].append(np.asarray(r["point"], dtype=float))
+            add["smear"].append(np.asarray(r["smear"], dtype=float))
+            add["id"].append(np.arange(self._next_id, self._next_id + n))
+            self._next_id += n
+        self._pending = []
+        self._b = {key: np.concatenate(v) for key, v in add.items()}
+        self._env = None
+        self._evaluate_pairs()
+
+    def _evaluate_pairs(self) -> None:
+        """The margin of the binding pair of the lowest cells, at the high point's frequency."""
+        env = self._envelope()
+        bound, arg = env["bound"], env["arg"]
+        b = self._b
+        cells = np.lexsort((np.arange(len(bound)), bound))[:PAIR_POINTS]
+        cells = cells[(arg[0, cells] >= 0) & (arg[1, cells] >= 0)]
+        if not len(cells):
+            return
+        jh, jl = arg[0, cells], arg[1, cells]
+        high = b["point"][jh]
+        low = b["point"][jl].copy()
+        low[:, -1] = high[:, -1]
+        values = np.zeros(len(cells))
+        for term, j, pts in ((0, jh, high), (1, jl, low)):
+            for t in np.unique(b["t"][j]):
+                sel = b["t"][j] == t
+                values[sel] += self.terms[term][int(t)].value_at(pts[sel])
+        i = int(np.argmin(values))
+        if np.isfinite(values[i]) and values[i] < self.best_ub:
+            self.best_ub = float(values[i])
+            th, tl = int(b["t"][jh[i]]), int(b["t"][jl[i]])
+            self.best_point = (th * len(self.terms[1]) + tl, np.concatenate([high[i, :-1], low[i, :-1], high[i, -1:]]))
+
+    def left(self) -> dict:
+        """What is still undecided: the boxes of open cells that could still bring a cell's bound
+        below what it needs, their share of their term's volume (averaged over the terms), and
+        the frequencies of the open cells."""
+        open_cells = self._open()
+        if not len(open_cells):
+            return {"boxes": 0, "volume_fraction": 0.0, "omega": None}
+        env = self._envelope()
+        b = self._b
+        need = self.floor if self.best_ub >= self.floor else self.best_ub - self.gap
+        is_cell_open = np.zeros(len(self._cells), dtype=bool)
+        is_cell_open[open_cells] = True
+        lb = np.where(np.isnan(b["lb"]), -np.inf, b["lb"])
+        is_open = is_cell_open[b["cell"]] & (lb + env["terms"][1 - b["term"], b["cell"]] < need)
+        frac = 0.0
+        for term in range(2):
+            for t in range(len(self.terms[term])):
+                mine = np.flatnonzero(is_open & (b["term"] == term) & (b["t"] == t))
+                if not len(mine):
+                    continue
+                full = self._full[term][t]
+                w = (b["hi"][mine] - b["lo"][mine]) / np.where(full > 0, full, 1.0)
+                frac += float(np.sum(np.prod(np.where(full > 0, w, 1.0), axis=1))) / len(self.terms[term])
+        cells = self._cells[open_cells]
+        return {"boxes": int(is_open.sum()), "volume_fraction": frac / 2.0,
+                "omega": [float(np.min(cells[:, 0])), float(np.max(cells[:, 1]))]}

@@ -132,6 +132,8 @@ def test_a_counterexample_inside_a_narrow_pocket_confirmed_by_exact_poles():
     spec = load_spec(SPECS / "flexible_pocket.yaml")
     cert = certify(spec, spec.reference_designs["small_gain"], CertifySettings(max_boxes=60_000, executor="serial"))
     assert cert.status == "counterexample"
+    # the run ends at the confirmed unstable member, before its budget (36 499 boxes when measured)
+    assert cert.boxes < 60_000 and any("first confirmed unstable member" in n for n in cert.notes)
     cx = cert.counterexample
     assert cx["pole_real"] is not None and cx["pole_real"] > 0
     w1, w2 = cx["parameters"]["w1"], cx["parameters"]["w2"]

@@ -219,6 +219,7 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
             stab_searches[label] = (item, scen, StabilitySearch(ZeroTarget(scopes[scen], f)))
     ex_obj = make_executor(executor if executor is not None else settings.executor)
     boxes = 0
+    confirmed: set = set()  # the stability searches whose counterexample the exact poles confirmed
     try:
         while True:
             open_m = [m for m in margin_searches.values() if not m.done]
@@ -239,10 +240,37 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
                 lbs = [m.lower_bound for m in margin_searches.values()]
                 progress(f"certify: {boxes} boxes, {time.perf_counter() - t0:.1f} s, proven worst margin ≥ "
                          f"{_fmt(min(lbs) if lbs else math.nan)} dB")
+            stop = _decided_by_counterexample(spec, design, tol, settings, margin_searches, stab_searches, confirmed)
+            if stop:
+                notes.append(stop)
+                break
     finally:
         ex_obj.close()
     return _answer(spec, design, tol, margin_searches, spec_notes, stab_searches, stab_notes, boxes,
                    time.perf_counter() - t0, ex_obj.name, notes)
+
+
+def _decided_by_counterexample(spec, design, tol, settings, margin_searches, stab_searches, confirmed) -> str:
+    """Why the run may stop now, or ``""``: a confirmed unstable member (margins of an unstable
+    loop mean nothing), or, when only a decision is asked (``gap_db`` infinite), a confirmed
+    failing member of a spec."""
+    for label, (item, scen, s) in stab_searches.items():
+        if s.status == "counterexample" and label not in confirmed:
+            cx = _stability_counterexample(spec, design, item, scen, s)
+            if cx["pole_real"] is not None and cx["pole_real"] > 0:
+                confirmed.add(label)
+                return (f"stopped at the first confirmed unstable member ({label}, closed-loop pole real part "
+                        f"{cx['pole_real']:+.4g} 1/s): the other searches were not finished")
+            confirmed.add(label)  # not confirmed: judged in the answer, not stopped for
+    if math.isinf(settings.gap_db):
+        for item in spec.specs:
+            m = margin_searches.get(item.name)
+            if m is not None and m.best_ub < -tol and m.best_point is not None:
+                cx = _margin_counterexample(spec, design, item, m)
+                if cx["margin_db"] < -tol:
+                    return (f"stopped at the first confirmed failing member ({item.name} {cx['margin_db']:+.3f} dB): "
+                            "the other searches were not finished")
+    return ""
 
 
 def _answer(spec, design, tol, margin_searches, spec_notes, stab_searches, stab_notes, boxes, seconds,

@@ -22,6 +22,7 @@ from functools import partial
 
 import numpy as np
 
+from qftopt.common.verdicts import short_verdict
 from qftopt.spec import members as mem
 from qftopt.views import plot
 from qftopt.views import prefilter as pf
@@ -332,8 +333,7 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
            f"{a['check'].stability.max_real_pole:.4g} 1/s" if a["check"].stable else
            f"UNSTABLE for {a['check'].stability.unstable_count} members") + "</td>" for a in analyses.values()) + "</tr>")
     h.append("<tr><th>checker verdict</th>" + "".join(
-        f"<td class='{'ok' if a['check'].verified else 'bad'}'>{'VERIFIED' if a['check'].verified else 'NOT VERIFIED'}"
-        f" ({a['check'].members_checked} members)</td>" for a in analyses.values()) + "</tr>")
+        f"<td class='{'ok' if a['check'].verified else 'bad'}'>{short_verdict(a['check'])}</td>" for a in analyses.values()) + "</tr>")
     st = resolve(spec, settings)
     h.append(_prefilter_rows(analyses, tol, st.reference_prefilter_label))
     h.append(_time_rows(analyses, st.settling_time))

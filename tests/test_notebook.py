@@ -10,9 +10,11 @@ def test_spec_report_and_result_show_their_facts(paper_spec, paper_reports):
     html = paper_spec._repr_html_()
     assert html.count("<tr>") == 1 + 4 + 1 + 3  # two header rows, 4 tunables, 3 specs
     report = paper_reports["hand"]
-    assert repr(report) == (f"CheckReport(VERIFIED, worst margin {report.worst_margin_db:+.3f} dB, "
-                            f"{report.members_checked} members, stable)")
+    # a sampled verdict says so, with its members; only a certificate says CERTIFIED
+    assert repr(report) == (f"CheckReport(VERIFIED on {report.members_checked} sampled members, worst margin "
+                            f"{report.worst_margin_db:+.3f} dB, stable)")
     html = report._repr_html_()
+    assert f"VERIFIED on {report.members_checked} sampled members" in html and "CERTIFIED" not in html
     for item in report.specs:
         assert f"<td>{item.name}</td>" in html and f"{item.worst_margin_db:+.3f} dB" in html
     r = qftopt.solve(SMALL, parallel=False)

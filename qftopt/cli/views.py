@@ -8,6 +8,7 @@ one line, exit 2, by the main command).
 
 from __future__ import annotations
 
+from qftopt.common.verdicts import short_verdict
 from qftopt.errors import OutputError, SpecError
 from qftopt.common.output import check_output_path
 __all__ = ["add_subcommands"]
@@ -52,7 +53,7 @@ def _cmd_report(args) -> int:
     analyses = analyze_all(spec, designs)
     print(write_report(spec, designs, args.out, analyses=analyses))
     for n, a in analyses.items():
-        print(f"  {n}: {'VERIFIED' if a['check'].verified else 'NOT VERIFIED'}, worst margin "
+        print(f"  {n}: {short_verdict(a['check'])}, worst margin "
               f"{a['check'].worst_margin_db:+.3f} dB")
     return 0 if all(a["check"].verified for a in analyses.values()) else 1
 

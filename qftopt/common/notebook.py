@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from html import escape
 
+from qftopt.common.verdicts import short_verdict
+
 
 def _table(header: list, rows: list) -> str:
     head = "".join(f"<th>{escape(str(h))}</th>" for h in header)
@@ -16,7 +18,7 @@ def _table(header: list, rows: list) -> str:
 
 
 def _verdict(report) -> str:
-    return "VERIFIED" if report.verified else "not verified"
+    return short_verdict(report)
 
 
 def _stability(report) -> str:
@@ -27,9 +29,9 @@ def _stability(report) -> str:
 
 
 def report_repr(report) -> str:
-    """One line: verdict, worst margin, members, stability."""
+    """One line: verdict (with the members it judged), worst margin, stability."""
     return (f"CheckReport({_verdict(report)}, worst margin {report.worst_margin_db:+.3f} dB, "
-            f"{report.members_checked} members, {'stable' if report.stable else 'UNSTABLE'})")
+            f"{'stable' if report.stable else 'UNSTABLE'})")
 
 
 def _spec_rows(report) -> list:
@@ -40,8 +42,8 @@ def _spec_rows(report) -> list:
 def report_html(report) -> str:
     """The spec table and the stability line."""
     table = _table(["spec", "kind", "worst margin", "at", "verdict", "at design ω"], _spec_rows(report))
-    return (f"<div><b>{_verdict(report)}</b> (dense range + closed-loop stability), "
-            f"{report.members_checked} members, tolerance {report.tolerance_db:g} dB{table}"
+    return (f"<div><b>{escape(_verdict(report))}</b> (dense range + closed-loop stability), "
+            f"tolerance {report.tolerance_db:g} dB{table}"
             f"<p>stability: {escape(_stability(report))}</p></div>")
 
 

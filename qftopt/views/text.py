@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from qftopt.common.verdicts import short_verdict
 from qftopt.spec.box import at_box_limits
 from qftopt.verify.check import CheckReport
 from qftopt.spec.format import Spec
@@ -235,7 +236,7 @@ def format_solve(spec: Spec, result) -> str:
         (n, obj, rep) for n, (rep, obj) in result.references.items()]
     for n, obj, rep in rows:
         lines.append(f"  {n:<20} {fmt_value(obj, unit):>16}  {rep.worst_margin_db:>+10.3f} dB  "
-                     f"{'VERIFIED' if rep.verified else 'not verified'}{'' if rep.stable else ' (UNSTABLE)'}")
+                     f"{short_verdict(rep)}{'' if rep.stable else ' (UNSTABLE)'}")
     cert = getattr(result, "certificate", None)
     if cert is not None:
         lines.extend(cert.lines())

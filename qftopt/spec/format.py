@@ -90,8 +90,11 @@ class MeasuredBlock:
                              "never interpolated")
         index = np.asarray(index)
         return values[index][:, col] if col.ndim == 1 else values[index[:, None], col]
-SPEC_KINDS = tuple(KINDS)
-ALL_SPEC_KINDS = SPEC_KINDS + tuple(loop_kinds.QFT_KINDS)
+
+
+def _all_kinds() -> tuple:
+    """The generic kinds (the registry :data:`qftopt.kinds.KINDS`, read when a spec loads) and the QFT kinds."""
+    return tuple(KINDS) + tuple(loop_kinds.QFT_KINDS)
 
 
 @dataclass(frozen=True)
@@ -1101,10 +1104,10 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
     items: list = []
     seen: set = set()
     for path, item in expanded:
-        if isinstance(item, Mapping) and "kind" in item and item["kind"] not in SPEC_KINDS:
-            close = difflib.get_close_matches(str(item["kind"]), ALL_SPEC_KINDS, n=1)
+        if isinstance(item, Mapping) and "kind" in item and item["kind"] not in KINDS:
+            close = difflib.get_close_matches(str(item["kind"]), _all_kinds(), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise SpecError(f"expected one of {', '.join(ALL_SPEC_KINDS)}, got {item['kind']!r}{hint}",
+            raise SpecError(f"expected one of {', '.join(_all_kinds())}, got {item['kind']!r}{hint}",
                             f"{path}.kind")
         _keys(item, path, SPEC_ITEM_KEYS, ("name", "kind", "expr", "omega"))
         name = item["name"]
@@ -1114,10 +1117,10 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
             raise SpecError(f"duplicate spec name {name!r}", f"{path}.name")
         seen.add(name)
         kind = item["kind"]
-        if kind not in SPEC_KINDS:
-            close = difflib.get_close_matches(str(kind), ALL_SPEC_KINDS, n=1)
+        if kind not in KINDS:
+            close = difflib.get_close_matches(str(kind), _all_kinds(), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise SpecError(f"expected one of {', '.join(ALL_SPEC_KINDS)}, got {kind!r}{hint}", f"{path}.kind")
+            raise SpecError(f"expected one of {', '.join(_all_kinds())}, got {kind!r}{hint}", f"{path}.kind")
         node = ex.parse(item["expr"], f"{path}.expr")
         _known_names(node, known, f"{path}.expr")
         _check_delays(node, blocks, tunables, f"{path}.expr")

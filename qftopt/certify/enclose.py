@@ -124,6 +124,25 @@ def _tighten(j: Jet, mid: Jet, coords: list, omega: tuple) -> Jet:
     return Jet(Complex(j.v.re.intersect(re), j.v.im.intersect(im)), j.g)
 
 
+def _slope_gradient(g: Interval, form, nd: Complex, leaf, names: list, first: int, omega_row: int) -> Interval:
+    """The gradient ``g`` of ``20log10|N/D|`` intersected with its quotient form
+    ``(20/ln 10)·Re((∂N·D − N·∂D)/(N·D))`` (ω: ``−Im`` of the same with ``∂/∂s``, as
+    ``∂/∂ω = j·∂/∂s``), whose numerator :attr:`~qftopt.certify.polynomial.Form.slopes` holds
+    with the common variation of ``N`` and ``D`` cancelled exactly."""
+    lo, hi = np.array(g.lo, dtype=float, copy=True), np.array(g.hi, dtype=float, copy=True)
+    two = DB_PER_LN * 2.0
+    rows = [(first + j, name) for j, name in enumerate(names) if name in form.slopes] + [(omega_row, ex.S)]
+    for row, name in rows:
+        q = ex.evaluate(form.slope(name), JETS, leaf).v / nd
+        part = (q.re * two) if name != ex.S else -(q.im * two)
+        plo = np.broadcast_to(part.lo, lo[row].shape)
+        phi = np.broadcast_to(part.hi, hi[row].shape)
+        ok = ~np.isnan(plo) & ~np.isnan(phi)
+        lo[row] = np.where(ok, np.fmax(lo[row], plo), lo[row])
+        hi[row] = np.where(ok, np.fmin(hi[row], phi), hi[row])
+    return Interval(lo, hi)
+
+
 def _db_jet(j: Jet, d: int, n: int):
     """``10·log10|f|²`` (dB) of a jet on ``n`` boxes: the value interval and the gradient
     intervals (zeros for a constant)."""
@@ -207,7 +226,12 @@ class MarginTarget:
                 coords = [(t_lo, t_hi, t_mid, i * k + j) for j in range(k)] if k else []
                 jets = [_tighten(j, m, coords, (w_lo, w_hi, w_mid, d - 1)) for j, m in zip(jets, mids)]
             num, den = _db_jet(jets[0], d, n), _db_jet(jets[1], d, n)
-            fs.append((num[0] - den[0], num[1] - den[1]))
+            g = num[1] - den[1]
+            if grad and form.slopes:
+                g = _slope_gradient(g, form, jets[0].v * jets[1].v,
+                                    scope.leaf(lo[i * k:(i + 1) * k], hi[i * k:(i + 1) * k], w_lo, w_hi, 0, None,
+                                               None, form.constants), scope.uncertain, i * k, self.dims - 1)
+            fs.append((num[0] - den[0], g))
         bleaf = self.scopes[0].leaf(lo[:0], hi[:0], w_lo, w_hi, d, None, w_index)
         kind = kind_of(item)
         bs = [_db_jet(ex.evaluate(node, JETS, bleaf), d, n) for node in kind.bound_nodes(item)]

@@ -48,6 +48,10 @@ class Form:
         The sympy coefficients of ``D`` (exact), for the Routh–Hurwitz test at a rational member.
     symbols : list of str
         The uncertain parameters the coefficients use.
+    slopes : dict
+        ``x`` (an uncertain parameter, or ``s``) → the coefficients of ``∂N/∂x·D − N·∂D/∂x``:
+        with it ``∂ln f/∂x = (∂N/∂x·D − N·∂D/∂x)/(N·D)``, where the parts of ``N`` and ``D``
+        that vary alike cancel exactly (a loop gain in both, for a closed loop at high gain).
     """
 
     num: list
@@ -55,6 +59,7 @@ class Form:
     constants: dict = field(default_factory=dict)
     exact_den: list = field(default_factory=list)
     symbols: list = field(default_factory=list)
+    slopes: dict = field(default_factory=dict)
 
     def horner(self, coeffs: list) -> ex.Node:
         """``Σ c_k s^k`` as a tree, in Horner form."""
@@ -62,6 +67,10 @@ class Form:
         for c in reversed(coeffs[:-1]):
             node = ex.Bin("+", ex.Bin("*", node, ex.Name(S)), c)
         return node
+
+    def slope(self, name: str) -> ex.Node:
+        """``∂N/∂x·D − N·∂D/∂x`` for ``x`` = ``name``, as a tree in Horner form."""
+        return self.horner(self.slopes[name])
 
     @property
     def numerator(self) -> ex.Node:
@@ -150,7 +159,13 @@ def normal_form(spec, design: dict, scenario: str, node) -> Form:
     constants: dict = {}
     num = [_tree(c, constants) for c in reversed(pn.all_coeffs())]
     den = [_tree(c, constants) for c in reversed(pd.all_coeffs())]
-    return Form(num, den, constants, list(reversed(pd.all_coeffs())), sorted(str(x) for x in symbols.values()))
+    ne, de = pn.as_expr(), pd.as_expr()
+    slopes = {}
+    for name, x in [(S, s)] + sorted(symbols.items()):
+        p = sp.Poly(sp.expand(sp.diff(ne, x) * de - ne * sp.diff(de, x)), s)
+        slopes[name] = [_tree(c, constants) for c in reversed(p.all_coeffs())]
+    return Form(num, den, constants, list(reversed(pd.all_coeffs())), sorted(str(x) for x in symbols.values()),
+                slopes)
 
 
 def _tree(expr, constants: dict) -> ex.Node:

@@ -397,3 +397,20 @@ def test_batched_step_responses_equal_one_system_at_a_time():
     for sys, y in zip(systems, batched):
         alone = td.step(sys, t)
         assert np.max(np.abs(y - alone)) <= 1e-10 * np.max(np.abs(alone))
+
+
+def test_the_prefilter_check_takes_the_spread_s_own_bounds_whatever_precedes_it(paper_spec):
+    """A ``tracking`` QFT kind expands into two specs, so raw and expanded positions differ
+    after it: the prefilter's check spec takes the tracking spread's bounds from the spread
+    itself (here a tracking kind on L with prefilter 1 is put first)."""
+    from qftopt.expressions.expr import to_text
+    from qftopt.views.prefilter import Prefilter, with_prefilter_spec
+
+    raw = dict(paper_spec.raw)
+    extra = {"name": "loose", "kind": "tracking", "prefilter": "1", "upper": 10, "lower": 0.001,
+             "omega": {"min": 0.1, "max": 10}}
+    raw["specs"] = [extra] + list(raw["specs"])
+    spec = qftopt.load_spec(raw)
+    spread = next(item for item in spec.specs if item.kind == "spread")
+    derived = with_prefilter_spec(spec, Prefilter(k=1.0, zeros=(), poles=()))
+    assert [to_text(item.bound) for item in derived.specs] == [to_text(spread.upper), to_text(spread.lower)]

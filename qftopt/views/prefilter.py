@@ -222,8 +222,9 @@ def with_prefilter_spec(spec: Spec, f: Prefilter, settings: ViewSettings | None 
     raw["blocks"] = dict(raw["blocks"], **{name: f"({num})/({den})"})
     rng = {"min": item.omega.min, "max": item.omega.max}
     ref = f"{name}*({raw_text(spec, st)})"
-    upper = spec.raw["specs"][st.nodes["tracking"]]["upper"]
-    lower = spec.raw["specs"][st.nodes["tracking"]]["lower"]
+    from qftopt.expressions.expr import to_text
+
+    upper, lower = to_text(item.upper), to_text(item.lower)  # the spread's own bounds, whatever precedes it
     raw["specs"] = [
         {"name": "tracking_upper", "label": item.label, "kind": "upper", "expr": ref, "bound": upper, "omega": rng},
         {"name": "tracking_lower", "label": item.label, "kind": "lower", "expr": ref, "bound": lower, "omega": rng},

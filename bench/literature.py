@@ -100,15 +100,26 @@ def _gain(d: dict | None) -> str:
     return "–" if d is None else f"{d['objective']:.6g}"
 
 
-def table(rows: list) -> str:
-    """The markdown table of docs/literature.md."""
+def _certified(c: dict | None) -> str:
+    """A row of ``bench/certify_literature.py --json``: the answer of ``solve --certify``."""
+    if c is None:
+        return "–"
+    bound = "none" if c.get("bound_db") is None else f"{c['bound_db']:+.3f} dB"
+    return f"{c['status']} (≥ {bound}, {c['seconds']:.0f} s)"
+
+
+def table(rows: list, certified: list | None = None) -> str:
+    """The markdown table of docs/literature.md; with ``certified`` (the rows of
+    ``bench/certify_literature.py --json``), a column of the certified synthesis."""
+    cert = {c["name"]: c for c in certified or []}
     by = {}
     for r in rows:
         by.setdefault(r["spec"], {})[r["mode"]] = r
     lines = ["| problem | structure | QFTbx gain posed / extended | qftopt gain design / dense | "
              "design mode: design-ω, dense, stability | dense mode: design-ω, dense, stability | "
-             "published: design-ω, dense, stability | seconds design / dense |",
-             "|---|---|---|---|---|---|---|---|"]
+             "published: design-ω, dense, stability | seconds design / dense |"
+             + (" certified (solve --certify, dense) |" if certified is not None else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|" if certified is not None else "")]
     for name in sorted(by, key=lambda n: n.removesuffix(".yaml")):
         d, n = by[name].get("design"), by[name].get("dense")
         any_row = d or n
@@ -130,7 +141,8 @@ def table(rows: list) -> str:
         lines.append(
             f"| {name.removesuffix('.yaml')} | {any_row['structure']} | {_gain(posed)} / {_gain(ext)} | "
             f"{_gain(d)} / {_gain(n)} | {status(d)} | {status(n)} | {_verdicts(pub)} | "
-            f"{d['seconds'] if d else float('nan'):.1f} / {n['seconds'] if n else float('nan'):.1f} |")
+            f"{d['seconds'] if d else float('nan'):.1f} / {n['seconds'] if n else float('nan'):.1f} |"
+            + (f" {_certified(cert.get(name.removesuffix('.yaml')))} |" if certified is not None else ""))
     return "\n".join(lines)
 
 
@@ -164,15 +176,20 @@ def main(argv=None) -> int:
                         help="the page whose table is replaced (between its table markers), or a new file")
     parser.add_argument("--json", help="also write the rows as JSON here")
     parser.add_argument("--from-json", help="write the table from the rows of an earlier --json run")
+    parser.add_argument("--certified-json", help="add the certified column from bench/certify_literature.py --json")
     parser.add_argument("--no-reference-starts", action="store_true",
                         help="solve as a user without reference designs (they are only judged)")
     args = parser.parse_args(argv)
     if args.one:
         print(json.dumps(one(*args.one, reference_starts=not args.no_reference_starts), default=float))
         return 0
+    certified = None
+    if args.certified_json:
+        with open(args.certified_json, encoding="utf-8") as fh:
+            certified = json.load(fh)
     if args.from_json:
         with open(args.from_json, encoding="utf-8") as fh:
-            write_table(args.out, table(json.load(fh)), not args.no_reference_starts)
+            write_table(args.out, table(json.load(fh), certified), not args.no_reference_starts)
         return 0
     names = args.specs or sorted(f.removesuffix(".yaml") for f in os.listdir(FOLDER) if f.endswith(".yaml"))
     from qftopt.common.progress import enabled, progress, status
@@ -187,7 +204,7 @@ def main(argv=None) -> int:
         if not enabled():  # on a terminal the bar says it; in a log, a line per solve
             brief = row.get("error") or f"{row['status']} {row['objective']:.6g}"
             print(f"{name:32s} {mode:6s} {brief}  {row['seconds']:.1f} s", file=sys.stderr, flush=True)
-    write_table(args.out, table(rows), not args.no_reference_starts)
+    write_table(args.out, table(rows, certified), not args.no_reference_starts)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(rows, fh, indent=1, default=float)

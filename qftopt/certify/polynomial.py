@@ -80,20 +80,25 @@ def _rational(value: float):
     return sp.Rational(Fraction(float(value)))
 
 
-def normal_form(spec, design: dict, scenario: str, node) -> Form:
-    """The cancelled ratio ``N/D`` of an expression for one scenario.
+def sympy_value(spec, design: dict, scenario: str, node, delay=None) -> tuple:
+    """An expression for one scenario as a sympy expression in ``s`` and the uncertain parameters.
 
-    Raises
-    ------
-    NotPolynomial
-        The expression holds a delay or a measured block.
+    Fixed and scenario parameters, tunables and numbers are the exact rationals of their floats;
+    derived parameters and blocks are substituted.
+
+    Parameters
+    ----------
+    delay : callable, optional
+        ``delay(argument)`` → the sympy value of ``exp(argument)``, a delay ``exp(-tau*s)``
+        (default: refused, :class:`NotPolynomial`).
+
+    Returns
+    -------
+    tuple
+        ``(value, symbols)``: the sympy expression and the uncertain parameters' symbols by name.
     """
     import sympy as sp
 
-    if ex.has_delay(node, spec.blocks):
-        raise NotPolynomial("a delay exp(-tau*s) has no polynomial form")
-    if spec.measured_in(node):
-        raise NotPolynomial("measured data has no polynomial form")
     s = sp.Symbol(S)
     scen = spec.scenarios.get(scenario, {})
     symbols: dict = {}
@@ -106,8 +111,10 @@ def normal_form(spec, design: dict, scenario: str, node) -> Form:
         def power(self, a, n):
             return a ** n
 
-        def exp(self, a):  # pragma: no cover - delays are refused above
-            raise NotPolynomial("delay")
+        def exp(self, a):
+            if delay is None:
+                raise NotPolynomial("a delay exp(-tau*s) has no polynomial form")
+            return delay(a)
 
     ops = _Ops()
 
@@ -133,7 +140,25 @@ def normal_form(spec, design: dict, scenario: str, node) -> Form:
         cache[name] = out
         return out
 
-    value = ex.evaluate(node, ops, leaf)
+    return ex.evaluate(node, ops, leaf), symbols
+
+
+def normal_form(spec, design: dict, scenario: str, node) -> Form:
+    """The cancelled ratio ``N/D`` of an expression for one scenario.
+
+    Raises
+    ------
+    NotPolynomial
+        The expression holds a delay or a measured block.
+    """
+    import sympy as sp
+
+    if ex.has_delay(node, spec.blocks):
+        raise NotPolynomial("a delay exp(-tau*s) has no polynomial form")
+    if spec.measured_in(node):
+        raise NotPolynomial("measured data has no polynomial form")
+    s = sp.Symbol(S)
+    value, symbols = sympy_value(spec, design, scenario, node)
     n, d = sp.fraction(sp.cancel(sp.together(value)))
     pn, pd = sp.Poly(n, s), sp.Poly(d, s)
     lead = pd.LC()

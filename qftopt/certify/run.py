@@ -33,6 +33,7 @@ from qftopt.certify.enclose import MarginTarget, Scope
 from qftopt.certify.executor import make_executor
 from qftopt.certify.polynomial import NotPolynomial, normal_form
 from qftopt.certify.stability import StabilitySearch, ZeroTarget
+from qftopt.certify.delay import DelayStabilitySearch, DelayTarget, quasi_form
 
 STATUSES = ("certified", "counterexample", "undecided")
 
@@ -206,10 +207,18 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
     for item in spec.specs:
         for scen in scopes:
             label = f"{item.expr_name} [{scen}]" if scen else item.expr_name
-            if spec.measured_in(item.expr) or ex.has_delay(item.expr, spec.blocks):
-                stab_notes[label] = ("measured data: the certifier has no characteristic polynomial"
-                                     if spec.measured_in(item.expr) else
-                                     "a delayed closed loop has no characteristic polynomial: not certified")
+            if spec.measured_in(item.expr):
+                stab_notes[label] = "measured data: the certifier has no characteristic polynomial"
+                continue
+            if ex.has_delay(item.expr, spec.blocks):  # a characteristic quasi-polynomial
+                try:
+                    q = quasi_form(spec, design, scen, item.expr)
+                except NotPolynomial as err:
+                    stab_notes[label] = f"a delayed closed loop: {err}"
+                    continue
+                if (scen, q.key) not in seen:
+                    seen[(scen, q.key)] = label
+                    stab_searches[label] = (item, scen, DelayStabilitySearch(DelayTarget(scopes[scen], q)))
                 continue
             f = form(item.expr_name, item.expr, scen)
             key = (scen, tuple(str(c) for c in f.exact_den))
@@ -370,6 +379,9 @@ def _stability_counterexample(spec, design, item, scen: str, s: StabilitySearch)
     """An unstable member of a zero exclusion, confirmed by the exact poles of the closed loop."""
     cx = s.counterexample
     fam, params = _member(spec, scen, cx["theta"])
+    if cx.get("proved"):  # a delayed loop: a root enclosed by the certifier's own interval test
+        return {"function": item.expr_name, "parameters": params, "scenario": scen, "omega": float(cx["omega"]),
+                "margin_db": None, "pole_real": float(cx["pole_real"]), "pole_real_certifier": float(cx["pole_real"])}
     try:
         tf = transfer_functions(spec, fam, design, {item.expr_name: item.expr})[item.expr_name]
         poles = np.asarray(tf.poles)[0]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from qftopt.certify import certify
+from qftopt.certify.delay import DelayStabilitySearch, DelayTarget, quasi_form
 from qftopt.certify.enclose import MarginTarget, Scope
 from qftopt.certify.intervals import Complex, Interval, cexp, cos, log10, sin, sqr
 from qftopt.certify.polynomial import normal_form, routh_stable
@@ -212,3 +213,77 @@ def test_a_spread_is_certified_term_by_term_within_the_gap_of_dense_sampling():
     assert s["lower_bound_db"] <= sampled + 1e-9
     assert s["lower_bound_db"] >= sampled - 0.05
     assert s["worst_evaluated_db"] >= s["lower_bound_db"]
+
+
+def _delayed_integrator(gain: float) -> dict:
+    """L = K·e^{−τs}/s, τ ∈ [0.5, 1]: s + K·e^{−τs} is stable iff Kτ < π/2 (its roots are
+    W(−Kτ)/τ, W Lambert's function)."""
+    return {"parameters": {"tau": {"min": 0.5, "max": 1.0, "nominal": 0.75}}, "tunables": {"K": {"min": 0, "max": 10}},
+            "blocks": {"L": "K*exp(-tau*s)/s"}, "loop": {"L": "L"},
+            "specs": [{"name": "stability", "kind": "robust_stability", "bound": 1e3, "omega": {"min": 0.1, "max": 10}}],
+            "objective": "K", "certify": {"executor": "serial", "max_boxes": 20_000}}
+
+
+def test_a_delayed_loop_below_its_analytic_stability_limit_is_certified():
+    """K·τ_max = 1.2 < π/2: the quasi-polynomial's zero exclusion certifies every delay in the box."""
+    import qftopt
+
+    report = qftopt.check(_delayed_integrator(1.2), {"K": 1.2}, certify=True)
+    assert report.verified
+    st = report.certificate.stability
+    assert st["status"] == "certified"
+    (loop,) = st["loops"].values()
+    assert loop["status"] == "certified" and loop["root_bound"] == pytest.approx(2.4, rel=1e-6)
+
+
+def test_a_delayed_loop_beyond_its_analytic_limit_gives_a_proved_unstable_member():
+    """K·τ_max = 2: members with τ > π/4 are unstable; the certifier reports one, its root's real
+    part proved positive (a lower bound of the exact root W(−Kτ)/τ), and the sampled checker
+    fails the design too."""
+    from scipy.special import lambertw
+
+    import qftopt
+
+    report = qftopt.check(_delayed_integrator(2.0), {"K": 2.0}, certify=True)
+    assert not report.verified
+    cert = report.certificate
+    assert cert.status == "counterexample" and cert.stability["status"] == "counterexample"
+    cx = cert.counterexample
+    tau = cx["parameters"]["tau"]
+    assert 2.0 * tau > np.pi / 2
+    exact = lambertw(-2.0 * tau, 0) / tau
+    assert 0 < cx["pole_real"] <= exact.real and exact.real - cx["pole_real"] < 1e-5
+    assert cx["omega"] == pytest.approx(abs(exact.imag), rel=1e-9)
+
+
+def test_a_neutral_delayed_loop_is_certified_only_where_its_delayed_share_of_s_n_is_smaller():
+    """L = K(s + 1)e^{−τs}/(s + 2): P = s + 2 + K(s + 1)e^{−τs}, neutral type. For K < 1
+    |jω + 2| > K|jω + 1| rules out roots on the axis for every delay; K ≥ 1 is refused."""
+    def spec(gain):
+        return {"parameters": {"tau": {"min": 0.1, "max": 0.3}}, "tunables": {"K": {"min": 0, "max": 10}},
+                "blocks": {"L": "K*(s + 1)*exp(-tau*s)/(s + 2)"},
+                "specs": [{"name": "any", "kind": "upper", "expr": "1/(1 + L)", "bound": 1e6,
+                           "omega": {"min": 0.1, "max": 10}}], "objective": "K"}
+
+    for gain, status in ((0.5, "certified"), (1.5, "undecided")):
+        s = load_spec(spec(gain))
+        design = {"K": gain}
+        search = DelayStabilitySearch(DelayTarget(Scope(s, design, ""), quasi_form(s, design, "", s.specs[0].expr)))
+        while not search.done and search.boxes < 20_000:
+            search.absorb([fn(*args) for fn, args in search.tasks()])
+        assert search.status == status
+        if status == "undecided":
+            assert "neutral type" in search.reason
+
+
+def test_the_fopdt_delay_optimum_is_certified_robustly_stable():
+    """specs/literature/fopdt-delay.yaml at its dense optimum (qftopt solve, this code): the
+    closed loop's quasi-polynomial (s + p1)(s + a) + C_k·k(s + z1)(s + z2)e^{−td·s}, neutral
+    with |b_2/a_2| = C_k·k ≤ 0.25, is certified stable over the whole box (the margins are left
+    to their own searches: the budget here is small)."""
+    spec = load_spec(SPECS / "literature" / "fopdt-delay.yaml")
+    design = {"C_k": 0.08120872459375893, "C_z1": 1.9781728310382594, "C_z2": 26.762659953854573,
+              "C_p1": 0.010000002760902028}
+    cert = certify(spec, design, CertifySettings(max_boxes=500, executor="serial"))
+    assert cert.stability["status"] == "certified"
+    assert all(v["status"] == "certified" for v in cert.stability["loops"].values())

@@ -287,3 +287,27 @@ def test_the_fopdt_delay_optimum_is_certified_robustly_stable():
     cert = certify(spec, design, CertifySettings(max_boxes=500, executor="serial"))
     assert cert.stability["status"] == "certified"
     assert all(v["status"] == "certified" for v in cert.stability["loops"].values())
+
+
+def test_two_delays_are_certified_or_refuted_as_newton_roots_say():
+    """L = (0.5·e^{−τ1 s} + K·e^{−τ2 s})/s, τ1 ∈ [0.2, 0.4], τ2 ∈ [0.5, 1]: a quasi-polynomial in
+    two delay factors. Newton's method from a grid of starts on a grid of members finds the
+    rightmost root at −0.062 for K = 1.4 and +0.187 for K = 2 (measured with a script)."""
+    def search(gain):
+        spec = load_spec({"parameters": {"t1": {"min": 0.2, "max": 0.4}, "t2": {"min": 0.5, "max": 1.0}},
+                          "tunables": {"K": {"min": 0, "max": 10}},
+                          "blocks": {"L": "(0.5*exp(-t1*s) + K*exp(-t2*s))/s"},
+                          "specs": [{"name": "any", "kind": "upper", "expr": "L/(1 + L)", "bound": 1e6,
+                                     "omega": {"min": 0.1, "max": 10}}], "objective": "K"})
+        design = {"K": gain}
+        s = DelayStabilitySearch(DelayTarget(Scope(spec, design, ""), quasi_form(spec, design, "", spec.specs[0].expr)))
+        while not s.done and s.boxes < 20_000:
+            s.absorb([fn(*args) for fn, args in s.tasks()])
+        return s
+
+    assert search(1.4).status == "certified"
+    s = search(2.0)
+    assert s.status == "counterexample" and s.counterexample["pole_real"] > 0
+    t1, t2 = s.counterexample["theta"]
+    z = complex(s.counterexample["pole_real"], s.counterexample["omega"])
+    assert abs(z + 0.5 * np.exp(-t1 * z) + 2.0 * np.exp(-t2 * z)) < 1e-3

@@ -44,8 +44,9 @@ are real (``P(s̄) = conj P(s)``, so ``ω ≤ 0`` follows from ``ω ≥ 0``), ``
 uniformly on the compact ``∂Ω``, so the number of zeros in ``Ω`` (the argument principle) is
 locally constant on ``S``, hence constant on the connected ``S``. At ``(θ_0, 0)`` it is 0 by
 2, so no member has a zero in ``Ω``, on the axis, or (the bound) beyond ``R`` with ``Re s ≥ 0``.
-The same count with ``Re s > −δ`` (``|E_i| ≤ e^{λτ_i δ}``) shows the roots stay a positive
-distance left of the axis. This is the zero exclusion condition for quasi-polynomials: M. Fu,
+The same bound with ``Re s ≥ −δ`` (``|E_i| ≤ e^{λτ_i δ}``, ``A`` still positive for a small
+``δ``) leaves each member finitely many roots there, so its roots stay a positive distance left
+of the axis (for a neutral loop too). This is the zero exclusion condition for quasi-polynomials: M. Fu,
 A. W. Olbrot and M. P. Polis, "Robust stability for time-delay systems: the edge theorem and
 graphical tests", IEEE Trans. Automatic Control 34(8), 1989; for the rational case B. R.
 Barmish, *New Tools for Robustness of Linear Systems*, Macmillan, 1994, ch. 7.
@@ -231,13 +232,6 @@ class DelayTarget:
     def __post_init__(self):
         self._tree = self.form.tree()
 
-    def __getstate__(self):
-        return {"scope": self.scope, "form": self.form}
-
-    def __setstate__(self, state):
-        self.scope, self.form = state["scope"], state["form"]
-        self._tree = self.form.tree()
-
     @property
     def k(self) -> int:
         """Uncertain parameters."""
@@ -376,8 +370,8 @@ class DelayTarget:
             h = r * (1 + abs(z))
             if z.real - h <= 0:
                 continue
-            zre, zim = Interval(down(np.array([z.real - h])), np.array([z.real + h])), \
-                Interval(np.array([z.imag - h]), np.array([z.imag + h]))
+            zre = Interval(np.array([z.real - h]), np.array([z.real + h]))
+            zim = Interval(np.array([z.imag - h]), np.array([z.imag + h]))
             with np.errstate(all="ignore"):
                 pz = ex.evaluate(self._tree, JETS, self._leaf(t, t, one, one, Jet(zt), 0, False)).v
                 box = Jet(Complex(zre, zim), Complex(Interval.point(np.ones((1, 1))), Interval.point(np.zeros((1, 1)))))
@@ -451,7 +445,7 @@ class DelayStabilitySearch(StabilitySearch):
     def __post_init__(self):
         t = self.target
         f = t.form
-        k, n = t.k, f.degree
+        n = f.degree
         zero = tuple(0 for _ in f.delays)
         trees = [c for cs in f.coeffs for c in cs] + list(f.delays)
         lo, hi = t.enclose_over_box(trees)
@@ -461,7 +455,7 @@ class DelayStabilitySearch(StabilitySearch):
             return
         mag = np.maximum(np.abs(lo), np.abs(hi))[:, :len(f.coeffs) * width].reshape(-1, len(f.coeffs), width)
         sup = np.max(mag, axis=0)  # (α, k)
-        if zero not in f.powers or all(str(c) == "0" for c in f.exact[f.powers.index(zero)][n:]):
+        if zero not in f.powers or f.exact[f.powers.index(zero)][n] == 0:
             self.status, self.reason = "undecided", ("advanced type: a delayed term holds the highest power of s "
                                                       "(the roots are not bounded)")
             return
@@ -482,7 +476,8 @@ class DelayStabilitySearch(StabilitySearch):
         if stable is not True:
             self.status = "undecided"
             self.reason = ("the nominal member without its delays is unstable: no stable member to start from"
-                           if stable is False else "the Routh test at the nominal member without delays is inconclusive")
+                           if stable is False else
+                           "the Routh test at the nominal member without delays is inconclusive")
             theta = np.array([nominal[p] for p in t.scope.uncertain], dtype=float)
             root = t.unstable_root(theta)
             if root is not None:
@@ -502,7 +497,8 @@ class DelayStabilitySearch(StabilitySearch):
         m = len(edges) - 1
         theta0 = np.array([nominal[p] for p in t.scope.uncertain], dtype=float)
         fam_lo, fam_hi = np.repeat(np.r_[blo, 1.0, 0.0][None], m, 0), np.repeat(np.r_[bhi, 1.0, 0.0][None], m, 0)
-        path_lo, path_hi = np.repeat(np.r_[theta0, 0.0, 0.0][None], m, 0), np.repeat(np.r_[theta0, 1.0, 0.0][None], m, 0)
+        path_lo = np.repeat(np.r_[theta0, 0.0, 0.0][None], m, 0)
+        path_hi = np.repeat(np.r_[theta0, 1.0, 0.0][None], m, 0)
         qlo, qhi = np.concatenate([fam_lo, path_lo]), np.concatenate([fam_hi, path_hi])
         qlo[:, -1], qhi[:, -1] = np.tile(edges[:-1], 2), np.tile(edges[1:], 2)
         self._queue = (qlo, qhi, None)
@@ -530,6 +526,7 @@ class DelayStabilitySearch(StabilitySearch):
         fam = qlo[:, k] == 1.0
         full = self._full[:k]
         w = (qhi[fam, :k] - qlo[fam, :k]) / np.where(full > 0, full, 1.0)
-        frac = float(np.sum(np.prod(np.where(full > 0, w, 1.0), axis=1) * (qhi[fam, -1] - qlo[fam, -1]) / self._full[-1]))
+        span = (qhi[fam, -1] - qlo[fam, -1]) / self._full[-1]
+        frac = float(np.sum(np.prod(np.where(full > 0, w, 1.0), axis=1) * span))
         return {"boxes": int(len(qlo)), "volume_fraction": frac,
                 "omega": [float(np.min(qlo[:, -1])), float(np.max(qhi[:, -1]))], "path_boxes": int(np.sum(~fam))}

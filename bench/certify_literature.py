@@ -6,7 +6,7 @@ certification budget ``--max-seconds`` (seconds over all certifications of one s
 status, objective of the sampled optimum and of the answer, the proven worst margin, boxes,
 seconds (whole process). ``--json FILE`` keeps the rows.
 
-    python bench/certify_literature.py [--specs NAME ...] [--max-seconds S] [--json FILE]
+    python bench/certify_literature.py [--specs NAME ...] [--max-seconds S] [--json FILE] [--no-reference-starts]
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def posed() -> list:
     return [n for n in names if "-extended" not in n and "-published" not in n and n not in EXTRA]
 
 
-def one(name: str, max_seconds: float, executor: str) -> dict:
+def one(name: str, max_seconds: float, executor: str, reference_starts: bool = True) -> dict:
     """Solve one problem with certification (in this process)."""
     import dataclasses
 
@@ -38,7 +38,7 @@ def one(name: str, max_seconds: float, executor: str) -> dict:
 
     spec = qftopt.load_spec(os.path.join(LITERATURE, name + ".yaml"))
     settings = dataclasses.replace(spec.certify, max_seconds=max_seconds, executor=executor)
-    r = qftopt.solve(spec, certify=True, certify_settings=settings)
+    r = qftopt.solve(spec, certify=True, certify_settings=settings, reference_starts=reference_starts)
     cert = r.certificate
     rounds = r.certification_rounds
     return {"name": name, "status": r.status, "objective": r.objective,
@@ -56,17 +56,20 @@ def main(argv=None) -> int:
     parser.add_argument("--max-seconds", type=float, default=120.0, help="certification budget per problem, s")
     parser.add_argument("--executor", default="serial", help="certification boxes: serial (default), local, local:N")
     parser.add_argument("--json", help="write the rows as JSON here")
+    parser.add_argument("--no-reference-starts", action="store_true",
+                        help="solve as a user without reference designs (they are only judged)")
     args = parser.parse_args(argv)
     if args.one:
-        print(json.dumps(one(args.one, args.max_seconds, args.executor)))
+        print(json.dumps(one(args.one, args.max_seconds, args.executor, not args.no_reference_starts)))
         return 0
     rows = []
     print(f"| problem | status | sampled optimum | answer | proven worst margin | certifications | boxes | seconds |")
     print("|---|---|---|---|---|---|---|---|")
     for name in args.specs or posed():
         t0 = time.perf_counter()
+        free = ["--no-reference-starts"] if args.no_reference_starts else []
         proc = subprocess.run([sys.executable, __file__, "--one", name, "--max-seconds", str(args.max_seconds),
-                               "--executor", args.executor], capture_output=True, text=True, cwd=ROOT)
+                               "--executor", args.executor] + free, capture_output=True, text=True, cwd=ROOT)
         seconds = time.perf_counter() - t0
         try:
             row = json.loads(proc.stdout.strip().splitlines()[-1])

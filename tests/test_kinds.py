@@ -25,7 +25,8 @@ def test_a_kind_margin_is_linear_and_its_parts_and_back_off_agree(name):
     a2, r2 = rng.normal(size=7), [rng.normal(size=7) for _ in range(kind.responses)]
     mix = kind.margin(0.3 * a + 0.7 * a2, [0.3 * x + 0.7 * y for x, y in zip(r, r2)])  # affine
     np.testing.assert_allclose(mix, 0.3 * kind.margin(a, r) + 0.7 * kind.margin(a2, r2), atol=1e-12)
-    np.testing.assert_allclose(kind.margin(kind.tightened(a, 0.25), r), kind.margin(a, r) - 0.25, atol=1e-12)
+    a_pos = np.abs(a) + 1.0  # a spread's back-off never takes more than half the allowed spread
+    np.testing.assert_allclose(kind.margin(kind.tightened(a_pos, 0.25), r), kind.margin(a_pos, r) - 0.25, atol=1e-12)
     if kind.parts:
         total = sum(kind.part(p, a, x) for p, x in zip(kind.parts, r))
         np.testing.assert_allclose(total, kind.margin(a, r), atol=1e-12)
@@ -48,3 +49,11 @@ def test_a_new_kind_is_one_object_and_one_registry_line(monkeypatch):
     ra, rb = qftopt.solve(SMALL, parallel=False), qftopt.solve(capped, parallel=False)
     assert ra.status == rb.status == "verified"
     assert rb.objective == pytest.approx(ra.objective, rel=1e-9)
+
+
+def test_a_spread_back_off_never_takes_more_than_half_the_allowed_spread():
+    """Where the allowed spread vanishes (|T_U/T_L| → 1 as ω → 0) so does every member's: a
+    constant back-off there would leave no design (dcm-T33's tracking at 0.001 rad/s)."""
+    kind = KINDS["spread"]
+    allowed = np.array([1e-5, 0.004, 0.02, 3.0])
+    np.testing.assert_allclose(kind.tightened(allowed, 0.005), [0.5e-5, 0.002, 0.015, 2.995], rtol=1e-12)

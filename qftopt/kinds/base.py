@@ -76,7 +76,8 @@ class Kind:
         raise NotImplementedError
 
     def tightened(self, allowed, backoff):
-        """The allowed level whose margins are ``backoff`` dB smaller."""
+        """The allowed level whose margins are ``backoff`` dB smaller (a kind may ask less
+        where the full back-off would leave no design, and says so)."""
         raise NotImplementedError
 
     def bound_nodes(self, item) -> list:

@@ -13,6 +13,10 @@ import numpy as np
 from qftopt.kinds.base import Kind, local_minima_rows
 
 
+ROOM_SHARE = 0.5
+"""A back-off takes at most this share of the allowed spread (see :meth:`Spread.tightened`)."""
+
+
 class Spread(Kind):
     """The spread over members of ``20·log10|f|``, bounded by ``|upper|/|lower|``."""
 
@@ -33,7 +37,9 @@ class Spread(Kind):
         return allowed - response if name == "high" else response
 
     def tightened(self, allowed, backoff):
-        return allowed - backoff
+        # at most half the allowed spread: where it vanishes (|T_U/T_L| → 1 at low frequency)
+        # so does every member's spread, and a constant back-off would leave no design there
+        return allowed - np.minimum(backoff, ROOM_SHARE * np.maximum(allowed, 0.0))
 
     def sample_margins(self, allowed: np.ndarray, f: np.ndarray) -> np.ndarray:
         return self.margin(allowed, [f.max(axis=0), f.min(axis=0)])

@@ -63,7 +63,7 @@ def main(argv=None) -> int:
         print(json.dumps(one(args.one, args.max_seconds, args.executor, not args.no_reference_starts)))
         return 0
     rows = []
-    print(f"| problem | status | sampled optimum | answer | proven worst margin | certifications | boxes | seconds |")
+    print("| problem | status | sampled optimum | answer | proven worst margin | certifications | boxes | seconds |")
     print("|---|---|---|---|---|---|---|---|")
     for name in args.specs or posed():
         t0 = time.perf_counter()

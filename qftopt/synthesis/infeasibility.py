@@ -22,6 +22,7 @@ and 5 (outward rounding, the inclusion property, branch and bound).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -215,7 +216,8 @@ def prove_infeasible(sets: list, scaling, max_boxes: int = MAX_BOXES, time_left=
     scaling : Scaling
     max_boxes : int
     time_left : callable or None
-        Seconds left; the search stops (unproven) when it reaches 0.
+        Seconds left; the search stops (unproven) when it reaches 0, and a batch takes no more
+        boxes than fit in the time left at the previous batch's seconds per box.
     """
     lo0, hi0 = scaling.bounds()
     width0 = np.where(hi0 > lo0, hi0 - lo0, 1.0)
@@ -225,12 +227,22 @@ def prove_infeasible(sets: list, scaling, max_boxes: int = MAX_BOXES, time_left=
     # The samples that discarded a box so far: tried first on every batch, the whole set only
     # on the boxes they leave (most boxes fall to a few samples).
     witnesses = [np.zeros(0, dtype=int) for _ in sets]
+    per_box = 0.0  # seconds per box of the last batch
     while len(open_lo):
-        if seen >= max_boxes or (time_left is not None and time_left() <= 0):
+        left = np.inf if time_left is None else time_left()
+        if seen >= max_boxes or left <= 0:
             break
         w_count = sum(len(w) for w in witnesses)
         batch = max(1, BATCH_ELEMENTS // max(w_count or n_samples, 1))
         take = min(batch, len(open_lo), max_boxes - seen)
+        if per_box > 0 and np.isfinite(left):
+            # only as many boxes as the time left allows at the last batch's pace: a batch
+            # started just before the deadline would otherwise run past it by a whole batch
+            fit = int(left / per_box)
+            if fit < 1:
+                break
+            take = min(take, fit)
+        started = time.perf_counter()
         lo, hi = open_lo[:take], open_hi[:take]
         open_lo, open_hi = open_lo[take:], open_hi[take:]
         seen += take
@@ -244,6 +256,7 @@ def prove_infeasible(sets: list, scaling, max_boxes: int = MAX_BOXES, time_left=
             v[part] = np.maximum(v[part], vp)
             for k, row in wp[vp > 0]:
                 witnesses[k] = np.union1d(witnesses[k], [row])
+        per_box = (time.perf_counter() - started) / take
         done = v > 0
         if done.any():
             least = min(least, float(v[done].min()))

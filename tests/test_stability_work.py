@@ -1,5 +1,6 @@
 """The work the stability rows cost: what a stability set computes once per family, what it
-keeps per design, and that a solve builds no set twice (counted, not timed)."""
+keeps per design, and that a solve builds no set twice; and the plant's part of the sample
+values, evaluated once per sample set (counted, not timed)."""
 
 import numpy as np
 import pytest
@@ -144,3 +145,28 @@ def test_a_solve_builds_each_family_part_once_and_no_set_it_keeps(monkeypatch):
         j = keys.index(k)
         assert j == i or i - j >= 16, (j, i)
     assert len(families) == len(set(families)) == len({k[:2] for k in keys})
+
+
+def test_sample_values_evaluate_the_plant_once_per_sample_set(paper_spec, monkeypatch):
+    """The tunable-free parts of a spec expression (the plant) are evaluated at the first design
+    of a sample set only; the values at later designs are bit for bit those evaluated in full."""
+    from qftopt.expressions import expr as ex
+    sc, _, xs = _paper_sets(paper_spec)
+    fam = mem.design_members(paper_spec)
+    item = paper_spec.specs[0]
+    model = nlp.SpecModel(paper_spec, item, sc)
+    omega = item.omega.grid(20)
+    data, bound = model.data(fam, omega), model.bound_db(omega)
+    full = [nlp.SampleSet(model, omega, len(fam), data, bound, fam).values_db(x) for x in xs]
+    ops = []
+    for name in ("add", "sub", "mul", "div", "neg", "power"):
+        original = getattr(ex.NUMPY, name)
+        monkeypatch.setattr(ex.NUMPY, name, lambda *a, _f=original, _n=name: (ops.append(_n), _f(*a))[1])
+    ss = nlp.SampleSet(model, omega, len(fam), data, bound, fam)
+    counts = []
+    for x, v in zip(xs, full):
+        ops.clear()
+        assert np.array_equal(ss.values_db(x), v)  # bit for bit the full evaluation
+        counts.append(len(ops))
+    # the first design evaluates the whole expression, later ones only what depends on the tunables
+    assert all(0 < c < counts[0] / 2 for c in counts[1:]), counts

@@ -58,6 +58,7 @@ def frequency_response(
     nodes: Mapping[str, ex.Node],
     omega: np.ndarray,
     overrides: Mapping | None = None,
+    constants: dict | None = None,
 ) -> dict:
     """Evaluate expressions at ``s = jω`` for every member.
 
@@ -75,6 +76,12 @@ def frequency_response(
     overrides : mapping, optional
         Block name → value used instead of the block, broadcastable to
         ``(len(family), len(omega))`` (the QFT bounds put a trial controller in place of ``Gc``).
+    constants : dict, optional
+        Kept by the caller between calls on the same family, frequencies and expressions at
+        other designs: the values of the largest sub-trees that refer to no name of ``design``
+        (or of ``overrides``), per chunk of members, computed on the first call and taken from
+        here on later ones (the same arrays in the same operations, so the same results).
+        Emptied when the family, the frequencies, the expressions or the design's names differ.
 
     Returns
     -------
@@ -89,18 +96,32 @@ def frequency_response(
     chunk = max(8, MAX_CHUNK_ELEMENTS // max(m, 1))
     s_all = 1j * (omega if per_member else omega[None, :])
     keep = ex.shared_subtrees(nodes.values(), spec.blocks)
+    free: set = set()
+    if constants is not None:
+        key = (id(family), n, omega.shape, omega.tobytes(), frozenset(design) | frozenset(overrides),
+               tuple((k, id(v)) for k, v in nodes.items()), id(spec.blocks))
+        if constants.get("key") != key:
+            constants.clear()
+            constants["key"] = key
+            constants["free"] = _design_free(nodes.values(), spec.blocks, set(design) | set(overrides))
+            constants["chunks"] = {}
+        free = constants["free"]
+        keep = keep | free
     for start in range(0, n, chunk):
         stop = min(n, start + chunk)
         s = s_all[start:stop] if per_member else s_all
         values = {k: v[start:stop, None] for k, v in family.values.items()}
         cache: dict = {k: (v[start:stop] if v.ndim == 2 and v.shape[0] == n > 1 else v) for k, v in overrides.items()}
-        subtrees: dict = {}
+        known = constants["chunks"].get(start) if constants is not None else None
+        subtrees: dict = dict(known) if known else {}
         leaf = _leaf_factory(spec, values, design, s, ex.NUMPY, cache, subtrees, keep,
                              lambda name, values=values, s=s: _measured_response(spec, name, values, s))
         with np.errstate(all="ignore"):
             for key, node in nodes.items():
                 val = ex.evaluate(node, ex.NUMPY, leaf, subtrees, keep)
                 out[key][start:stop] = np.broadcast_to(val, (stop - start, m))
+        if constants is not None and known is None:
+            constants["chunks"][start] = {i: subtrees[i] for i in free if i in subtrees}
         # ``leaf`` refers to itself (a reference cycle): without this the chunk's block values
         # would live until the next garbage collection, and memory would grow with the family.
         cache.clear()
@@ -108,6 +129,46 @@ def frequency_response(
     if not overrides and not per_member:  # the exact forms know nothing of the overrides
         for key, node in nodes.items():
             _repair_non_finite(spec, family, design, key, node, omega, out[key])
+    return out
+
+
+def _design_free(roots, blocks: Mapping, bound: set) -> set[int]:
+    """Identities of the largest sub-trees of ``roots`` (blocks followed by name) that refer to
+    no name of ``bound``; numbers left out (nothing to keep)."""
+    memo: dict = {}
+
+    def children(node) -> list:
+        if isinstance(node, ex.Name):
+            return [blocks[node.id]] if node.id in blocks else []
+        if isinstance(node, ex.Bin):
+            return [node.left, node.right]
+        if isinstance(node, ex.Neg):
+            return [node.operand]
+        if isinstance(node, ex.Pow):
+            return [node.base]
+        if isinstance(node, ex.Exp):
+            return [node.argument]
+        return []
+
+    def is_free(node) -> bool:
+        if id(node) not in memo:
+            if isinstance(node, ex.Name) and node.id in bound:
+                memo[id(node)] = False
+            else:
+                memo[id(node)] = all([is_free(c) for c in children(node)])
+        return memo[id(node)]
+
+    out: set = set()
+    stack, seen = list(roots), set()
+    while stack:
+        node = stack.pop()
+        if id(node) in seen or isinstance(node, ex.Num):
+            continue
+        seen.add(id(node))
+        if is_free(node):
+            out.add(id(node))
+        else:
+            stack += children(node)
     return out
 
 

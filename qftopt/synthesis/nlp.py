@@ -252,6 +252,7 @@ class SampleSet:
 
     family: Family | None = None
     _memo: dict = field(default_factory=dict, repr=False)
+    _constants: dict = field(default_factory=dict, repr=False)
 
     def values_db(self, x: np.ndarray) -> np.ndarray:
         """``20log10|f|`` of every sample at the scaled design ``x``, shape (members, frequencies).
@@ -259,7 +260,8 @@ class SampleSet:
         Candidate screening evaluates many samples at one design; the numpy evaluator does that
         several times faster than a mapped CasADi function (the NLP itself uses CasADi). The
         values at the last :data:`MEMO_DESIGNS` designs are kept: a local solve asks again at its
-        start and at each solution.
+        start and at each solution. The parts of the expression free of tunables (the plant) are
+        evaluated at the first design only (``frequency_response``'s ``constants``).
         """
         key = np.asarray(x, dtype=float).tobytes()
         hit = self._memo.pop(key, None)
@@ -272,7 +274,8 @@ class SampleSet:
             out = out.reshape(self.n_members, len(self.omega))
         else:
             design = model.scaling.to_design(x)
-            f = frequency_response(model.spec, self.family, design, {"f": model.item.expr}, self.omega)["f"]
+            f = frequency_response(model.spec, self.family, design, {"f": model.item.expr}, self.omega,
+                                   constants=self._constants)["f"]
             out = db(f)
         if len(self._memo) >= MEMO_DESIGNS:
             self._memo.pop(next(iter(self._memo)))

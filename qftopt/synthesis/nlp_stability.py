@@ -545,11 +545,13 @@ class StabilitySet:
         origin_zeros = np.zeros(n, dtype=int)
         for k, f in enumerate(model._free_zero_fns):
             zp = fixed.free_zero_probe_zero[k]
-            if not zp[:, :1].any():
+            rows = np.flatnonzero(zp[:, 0]) if zp.shape[1] else np.zeros(0, int)
+            if not len(rows):
                 continue  # no member's constant coefficient vanishes at the probes: no zero at the origin
-            vals = np.asarray(mapped(f, n)(x_ref, self.pv.T)).T.reshape(n, -1)
-            zero = zp & (vals == 0.0)
-            origin_zeros += np.where(zero.all(axis=1), 0, np.argmax(~zero, axis=1))
+            # only members whose constant coefficient vanishes at the probes can have a zero at the origin
+            vals = np.asarray(mapped(f, len(rows))(x_ref, self.pv[rows].T)).T.reshape(len(rows), -1)
+            zero = zp[rows] & (vals == 0.0)
+            origin_zeros[rows] += np.where(zero.all(axis=1), 0, np.argmax(~zero, axis=1))
         self.fixed_max_real = fixed.cancelled(origin_poles, origin_zeros)
         self.fixed_unstable = [int(m) for m in np.flatnonzero(self.fixed_max_real >= 0)]
 

@@ -7,7 +7,7 @@ unstable member) enters the exchange as samples: the member on every spec's freq
 its stability rows too) and the frequency for every member of the failing spec. The problem is
 then re-solved from the current design, judged again by the sampled checker, and certified
 again. A spec left undecided with its proven bound below −tolerance gets room instead: its
-samples ask a little margin beyond the spec (:data:`BACKOFF_TOLERANCES`), and the problem is
+samples ask some margin beyond the spec (:data:`BACKOFF_TOLERANCES`), and the problem is
 re-solved the same way. This goes on until
 
 - the certifier proves the design (status ``certified``);
@@ -32,12 +32,14 @@ from qftopt.spec import members as mem
 CERTIFY_ROUNDS = 10
 """Certifications of one run at most (each counterexample costs a re-solve and a certification)."""
 
-BACKOFF_TOLERANCES = 0.5
+BACKOFF_TOLERANCES = 5.0
 """A spec that the certifier leaves undecided with its proven bound below −tolerance (and no
 counterexample) gets room for the proof: its samples ask this many checker tolerances of
 margin beyond the spec, doubled at each such certification. A sampled optimum sits at the
 tolerance (the paper's at −0.003 dB against −0.01 dB), where the bound would have to come
-within thousandths of a dB of the true worst margin."""
+within thousandths of a dB of the true worst margin; on dcm-T33 (dense, 120 s) room of 0.5
+tolerance left the second certification undecided at −2.15 dB, room of 5 gave a certificate
+at a 2.3 % higher gain (70.10 against 68.52)."""
 
 FIRST_SLICE = 0.5
 """The first certification may use this fraction of ``certify.max_seconds``; a later one the rest."""

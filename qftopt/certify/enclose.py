@@ -131,7 +131,8 @@ def _slope_gradient(g: Interval, form, nd: Complex, leaf, names: list, first: in
     with the common variation of ``N`` and ``D`` cancelled exactly."""
     lo, hi = np.array(g.lo, dtype=float, copy=True), np.array(g.hi, dtype=float, copy=True)
     two = DB_PER_LN * 2.0
-    rows = [(first + j, name) for j, name in enumerate(names) if name in form.slopes] + [(omega_row, ex.S)]
+    rows = [(first + j, name) for j, name in enumerate(names) if name in form.slopes]
+    rows += [(omega_row, ex.S)] if ex.S in form.slopes else []
     for row, name in rows:
         q = ex.evaluate(form.slope(name), JETS, leaf).v / nd
         part = (q.re * two) if name != ex.S else -(q.im * two)

@@ -186,11 +186,40 @@ def normal_form(spec, design: dict, scenario: str, node) -> Form:
     den = [_tree(c, constants) for c in reversed(pd.all_coeffs())]
     ne, de = pn.as_expr(), pd.as_expr()
     slopes = {}
+    probe = {sym: float(v) for sym, v in nominal.items()}
     for name, x in [(S, s)] + sorted(symbols.items()):
-        p = sp.Poly(sp.expand(sp.diff(ne, x) * de - ne * sp.diff(de, x)), s)
+        dn, dd = sp.diff(ne, x), sp.diff(de, x)
+        if _cancellation(ne, de, dn, dd, s, probe) >= SLOPE_CANCELLATION:
+            continue  # nothing cancels: the forward-mode gradient is as tight, and cheaper
+        p = sp.Poly(sp.expand(dn * de - ne * dd), s)
         slopes[name] = [_tree(c, constants) for c in reversed(p.all_coeffs())]
     return Form(num, den, constants, list(reversed(pd.all_coeffs())), sorted(str(x) for x in symbols.values()),
                 slopes)
+
+
+SLOPE_CANCELLATION = 0.1
+"""A quotient-form gradient (:attr:`Form.slopes`) is kept for a coordinate where, at the
+nominal member and some probe frequency, ``|∂N·D − N·∂D|`` is below this share of
+``|∂N·D| + |N·∂D|``: the common variation it cancels is what the forward-mode gradient
+overestimates. Elsewhere it costs more than it tightens (on the paper's specs about twice the
+time per box for bounds within 1 dB of the forward mode's)."""
+
+PROBE_FREQUENCIES = np.geomspace(1e-3, 1e4, 15)
+"""Frequencies (rad/s) of the cancellation probe."""
+
+
+def _cancellation(ne, de, dn, dd, s, values: dict) -> float:
+    """The smallest ``|dn·de − ne·dd| / (|dn·de| + |ne·dd|)`` over :data:`PROBE_FREQUENCIES`
+    at the nominal member (``values``)."""
+    import sympy as sp
+
+    parts = [sp.lambdify(s, e.subs(values), "numpy") for e in (ne, de, dn, dd)]
+    jw = 1j * PROBE_FREQUENCIES
+    n, d, a, b = (np.broadcast_to(np.asarray(f(jw), dtype=complex), jw.shape) for f in parts)
+    with np.errstate(all="ignore"):
+        ratio = np.abs(a * d - n * b) / (np.abs(a * d) + np.abs(n * b))
+    ratio = ratio[np.isfinite(ratio)]
+    return float(np.min(ratio)) if len(ratio) else 1.0
 
 
 def _tree(expr, constants: dict) -> ex.Node:

@@ -20,8 +20,8 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LITERATURE = os.path.join(ROOT, "specs", "literature")
-EXTRA = ("qft-toolbox-ex1", "acc90-toolbox-ex5", "garcia-sanz-dc-motor", "fopdt-delay")
-"""Files beside the 15 posed problems (toolbox examples, Garcia-Sanz, the exact delay)."""
+EXTRA = ("qft-toolbox-ex1", "acc90-toolbox-ex5", "garcia-sanz-dc-motor", "fopdt-delay", "unstable-delay")
+"""Files beside the 15 posed problems (toolbox examples, Garcia-Sanz, the exact delays)."""
 
 
 def posed() -> list:

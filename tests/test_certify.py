@@ -159,10 +159,13 @@ def test_a_tiny_budget_gives_an_undecided_answer_with_what_is_left():
 
 def test_dask_cluster_gives_the_same_answer_as_this_process():
     distributed = pytest.importorskip("distributed")
-    spec = load_spec(SPECS / "paper.yaml")
-    design = spec.reference_designs["hand"]
-    settings = CertifySettings(max_boxes=3000, executor="serial")
+    # the PI servo with a tracking spread (below): margins of both kinds, the term-by-term
+    # spread and a stability search, with a budget that ends it undecided (it needs 984 boxes)
+    spec = load_spec(_spread_servo())
+    design = {"Kp": 8.0, "Ki": 6.0}
+    settings = CertifySettings(max_boxes=200, executor="serial")
     local = certify(spec, design, settings)
+    assert local.boxes >= 200 and local.status == "undecided"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         remote = certify(spec, design, settings, executor=client)

@@ -297,18 +297,7 @@ class DelayTarget:
 
     def values(self, theta: np.ndarray) -> tuple:
         """Float coefficients ``c[α][k]`` and delays ``τ_i`` at one member ``theta`` (shape ``(k,)``)."""
-        names = self.scope.uncertain
-        consts = {c: 0.5 * (a + b) for c, (a, b) in self.form.constants.items()}
-        scope = self.scope
-        scen = scope.spec.scenarios.get(scope.scenario, {})
-
-        def leaf(name):
-            if name in consts:
-                return consts[name]
-            if name in names:
-                return float(theta[names.index(name)])
-            return float(scope.design.get(name, scen.get(name, scope.spec.parameters[name].value)))
-
+        leaf = self.scope.point_leaf(np.asarray(theta, dtype=float), self.form.constants)
         with np.errstate(all="ignore"):
             cs = np.array([[float(ex.evaluate(c, ex.NUMPY, leaf)) for c in row] for row in self.form.coeffs])
             taus = np.array([float(ex.evaluate(t, ex.NUMPY, leaf)) for t in self.form.delays])

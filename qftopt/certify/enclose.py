@@ -60,6 +60,23 @@ class Scope:
         ps = [self.spec.parameters[n] for n in self.uncertain]
         return np.array([p.min for p in ps], dtype=float), np.array([p.max for p in ps], dtype=float)
 
+    def point_leaf(self, theta, constants: dict):
+        """``leaf(name)`` for :func:`qftopt.expressions.expr.evaluate` with ``ex.NUMPY`` at members
+        ``theta`` (rows: the uncertain parameters; floats or arrays), the normal form's rationals
+        ``constants`` at their enclosures' midpoints."""
+        names = self.uncertain
+        consts = {c: 0.5 * (a + b) for c, (a, b) in constants.items()}
+        scen = self.spec.scenarios.get(self.scenario, {})
+
+        def leaf(name):
+            if name in consts:
+                return consts[name]
+            if name in names:
+                return theta[names.index(name)]
+            return float(self.design.get(name, scen.get(name, self.spec.parameters[name].value)))
+
+        return leaf
+
     def leaf(self, lo: np.ndarray, hi: np.ndarray, w_lo: np.ndarray, w_hi: np.ndarray, d: int,
              theta_index: int | None, omega_index: int | None, constants: dict | None = None):
         """``leaf(name)`` for :func:`qftopt.expressions.expr.evaluate` on boxes ``θ ∈ [lo, hi]``

@@ -62,19 +62,8 @@ class ZeroTarget:
 
     def coefficients(self, theta: np.ndarray) -> np.ndarray:
         """``a_0 … a_n`` at points ``theta`` (shape ``(k, n)``), floats, shape ``(n, deg + 1)``."""
-        names = self.scope.uncertain
-        consts = {k: 0.5 * (lo + hi) for k, (lo, hi) in self.form.constants.items()}
         n = theta.shape[1]
-        scope = self.scope
-        scen = scope.spec.scenarios.get(scope.scenario, {})
-
-        def leaf(name):
-            if name in consts:
-                return consts[name]
-            if name in names:
-                return theta[names.index(name)]
-            return float(scope.design.get(name, scen.get(name, scope.spec.parameters[name].value)))
-
+        leaf = self.scope.point_leaf(theta, self.form.constants)
         cols = [np.broadcast_to(np.asarray(ex.evaluate(c, ex.NUMPY, leaf), dtype=float), (n,)) for c in self.form.den]
         return np.stack(cols, axis=1)
 

@@ -971,12 +971,8 @@ class _Run:
         return Phase.DONE
 
     def _phase_feasibility(self) -> Phase:
-        start = self._phase1()
-        if start is not None and start[1]["t"] <= 0:
-            self.lv_start = start
-            return Phase.MINIMIZE_FEASIBLE
-        self.lv_start = start  # a least-violation point to go on from, or None
-        return Phase.LEAST_VIOLATION
+        self.lv_start = start = self._phase1()  # a least-violation point to go on from, or None
+        return Phase.MINIMIZE_FEASIBLE if start is not None and start[1]["t"] <= 0 else Phase.LEAST_VIOLATION
 
     def _phase_minimize_feasible(self) -> Phase:
         self.x = self._minimize(self.lv_start[0])

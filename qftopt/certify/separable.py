@@ -9,14 +9,17 @@ coordinates with ω, not ``2k + 1``): a budget of boxes halves each coordinate a
 often.
 
 The frequency range is cut into *cells*; every box of either term (and of every scenario)
-spans its cell's whole frequency interval. A cell's proven bound is the smallest lower bound
-of its high boxes plus the smallest of its low boxes. A round takes the open cells with the
-lowest bounds (below ``floor``, or more than ``gap`` below the smallest evaluated margin, as
-:class:`~qftopt.certify.branch.MarginSearch`) and halves the high and the low box that give
-each one's bound across their costliest parameter; where that is the frequency, the cell
-itself is halved, every box of it with it. Boxes are never dropped, so the proven bound is the
-smallest cell bound. The evaluated margin of a cell is its two binding boxes' centred points
-as a pair, at the high point's frequency. Ordered by value and then by creation, so a budget
+belongs to one cell and spans at least its cell's frequency interval. A cell's proven bound is
+the smallest lower bound of its high boxes plus the smallest of its low boxes. A round takes
+the open cells with the lowest bounds (below ``floor``, or more than ``gap`` below the
+smallest evaluated margin, as :class:`~qftopt.certify.branch.MarginSearch`) and halves the
+high and the low box that give each one's bound across their costliest parameter. Where that
+is the frequency, the cell itself is halved: its boxes keep their bounds in both halves (a
+bound on a box holds on any part of it), and only the binding pair is enclosed again on each
+half; a box inherited that way is enclosed again on its cell's frequencies when it binds. So a
+frequency cut costs four enclosures, not two per box of the cell. Boxes are never dropped, so
+the proven bound is the smallest cell bound. The evaluated margin of a cell is its two binding
+boxes' centred points as a pair, at the high point's frequency. Ordered by value and then by creation, so a budget
 in boxes gives the same answer on any executor.
 """
 
@@ -127,17 +130,23 @@ class SeparableSearch:
             if not len(open_cells):
                 return []
             b, arg = self._b, self._envelope()["arg"]
-            halve_boxes, halve_cells, count = [], [], 0
+            halve_boxes, halve_cells, clips, count = [], [], [], 0
             for c in open_cells:
                 pair = [int(j) for j in arg[:, c] if j >= 0]
-                dims = [int(split_dimension(b["lo"][[j]], b["hi"][[j]], b["smear"][[j]],
-                                            self._full[b["term"][j]][b["t"][j]], self._omega)[0]) for j in pair]
-                if any(d == b["lo"].shape[1] - 1 for d in dims):
-                    halve_cells.append(int(c))
-                    count += 2 * int(np.sum(b["cell"] == c))
+                w_lo, w_hi = self._cells[c]
+                wide = [j for j in pair if b["lo"][j, -1] < w_lo or b["hi"][j, -1] > w_hi]
+                if wide:  # inherited from a wider cell: enclosed again on this cell's frequencies
+                    clips += [(j, int(c)) for j in wide]
+                    count += len(wide)
                 else:
-                    halve_boxes += [(j, d) for j, d in zip(pair, dims)]
-                    count += 2 * len(pair)
+                    dims = [int(split_dimension(b["lo"][[j]], b["hi"][[j]], b["smear"][[j]],
+                                                self._full[b["term"][j]][b["t"][j]], self._omega)[0]) for j in pair]
+                    if any(d == b["lo"].shape[1] - 1 for d in dims):
+                        halve_cells.append((int(c), pair))
+                        count += 2 * len(pair)
+                    else:
+                        halve_boxes += [(j, d) for j, d in zip(pair, dims)]
+                        count += 2 * len(pair)
                 if count >= 2 * self.batch:
                     break
             drop = np.zeros(len(b["lb"]), dtype=bool)
@@ -151,24 +160,42 @@ class SeparableSearch:
                         sel = np.repeat((b["term"][j] == term) & (b["t"][j] == t), 2)
                         if np.any(sel):
                             parts.append((term, t, np.repeat(b["cell"][j], 2)[sel], lo[sel], hi[sel]))
-            for c in halve_cells:
+            copies = []
+            for c, pair in halve_cells:
+                # the cell's boxes keep their bounds in both halves (a box's bound holds on any
+                # part of it); only the binding pair is enclosed again, on each half
                 w_lo, w_hi = self._cells[c]
                 cut = 0.5 * w_lo + 0.5 * w_hi
                 self._cells[c] = (w_lo, cut)
                 self._cells = np.vstack([self._cells, [[cut, w_hi]]])
                 new = len(self._cells) - 1
                 members = np.flatnonzero(b["cell"] == c)
-                drop[members] = True
+                copies.append((members[~np.isin(members, pair)], new))
+                for j in pair:
+                    drop[j] = True
+                    clips += [(j, c), (j, new)]
+            if clips:
+                j = np.array([x for x, _ in clips], dtype=int)
+                cells = np.array([y for _, y in clips], dtype=int)
+                drop[j] = True
+                lo, hi = b["lo"][j].copy(), b["hi"][j].copy()
+                lo[:, -1] = np.maximum(lo[:, -1], self._cells[cells, 0])
+                hi[:, -1] = np.minimum(hi[:, -1], self._cells[cells, 1])
                 for term in range(2):
                     for t in range(len(self.terms[term])):
-                        sel = members[(b["term"][members] == term) & (b["t"][members] == t)]
-                        if not len(sel):
-                            continue
-                        lo = np.concatenate([b["lo"][sel], b["lo"][sel]])
-                        hi = np.concatenate([b["hi"][sel], b["hi"][sel]])
-                        hi[:len(sel), -1] = cut
-                        lo[len(sel):, -1] = cut
-                        parts.append((term, t, np.r_[np.full(len(sel), c), np.full(len(sel), new)], lo, hi))
+                        sel = (b["term"][j] == term) & (b["t"][j] == t)
+                        if np.any(sel):
+                            parts.append((term, t, cells[sel], lo[sel], hi[sel]))
+            if copies:
+                extra = {key: [v] for key, v in b.items()}
+                for members, new in copies:
+                    for key in b:
+                        extra[key].append(b[key][members])
+                    extra["cell"][-1] = np.full(len(members), new)
+                    extra["id"][-1] = np.arange(self._next_id, self._next_id + len(members))
+                    self._next_id += len(members)
+                b = {key: np.concatenate(v) for key, v in extra.items()}
+                drop = np.r_[drop, np.zeros(len(b["lb"]) - len(drop), dtype=bool)]
             self._b = {key: v[~drop] for key, v in b.items()}
             self._env = None
         self._pending = []
@@ -247,7 +274,10 @@ class SeparableSearch:
                 if not len(mine):
                     continue
                 full = self._full[term][t]
-                w = (b["hi"][mine] - b["lo"][mine]) / np.where(full > 0, full, 1.0)
+                lo, hi = b["lo"][mine].copy(), b["hi"][mine].copy()  # a box counts on its cell only
+                lo[:, -1] = np.maximum(lo[:, -1], self._cells[b["cell"][mine], 0])
+                hi[:, -1] = np.minimum(hi[:, -1], self._cells[b["cell"][mine], 1])
+                w = (hi - lo) / np.where(full > 0, full, 1.0)
                 frac += float(np.sum(np.prod(np.where(full > 0, w, 1.0), axis=1))) / len(self.terms[term])
         cells = self._cells[open_cells]
         return {"boxes": int(is_open.sum()), "volume_fraction": frac / 2.0,

@@ -32,6 +32,23 @@ import numpy as np
 
 from qftopt.certify.branch import CHUNK, enclose_task, halve, initial_boxes, split_dimension
 
+SLACK_SHARE = 0.25
+"""Of a cell's binding pair, a box is refined only where its slack (the margin at its centred
+point less its bound) is at least this share of the larger one."""
+
+
+def _slack(pair: list, b: dict) -> list:
+    """The boxes of a binding pair worth refining: a term whose bound is already close to a
+    value it takes (a vertex where it is monotone) gains nothing from a cut, the other does
+    (see :data:`SLACK_SHARE`)."""
+    if len(pair) < 2:
+        return pair
+    slack = np.array([b["ub"][j] - b["lb"][j] for j in pair])
+    if not np.all(np.isfinite(slack)):
+        return [j for j, x in zip(pair, slack) if not np.isfinite(x)]
+    return [j for j, x in zip(pair, slack) if x >= SLACK_SHARE * np.max(slack)]
+
+
 PAIR_POINTS = 8
 """Cells per round whose two binding boxes are evaluated as a pair (candidate counterexamples)."""
 
@@ -71,7 +88,8 @@ class SeparableSearch:
         dims = len(lo)
         self._b = {"term": np.zeros(0, int), "t": np.zeros(0, int), "cell": np.zeros(0, int),
                    "lo": np.zeros((0, dims)), "hi": np.zeros((0, dims)), "lb": np.zeros(0),
-                   "point": np.zeros((0, dims)), "smear": np.zeros((0, dims)), "id": np.zeros(0, int)}
+                   "point": np.zeros((0, dims)), "smear": np.zeros((0, dims)), "ub": np.zeros(0),
+                   "id": np.zeros(0, int)}
         cell_lo, cell_hi = initial_boxes(lo, hi)
         self._cells = np.stack([cell_lo[:, -1], cell_hi[:, -1]], axis=1)  # (cells, 2): ω interval
         self._next_id = 0
@@ -132,7 +150,7 @@ class SeparableSearch:
             b, arg = self._b, self._envelope()["arg"]
             halve_boxes, halve_cells, clips, count = [], [], [], 0
             for c in open_cells:
-                pair = [int(j) for j in arg[:, c] if j >= 0]
+                pair = _slack([int(j) for j in arg[:, c] if j >= 0], b)
                 w_lo, w_hi = self._cells[c]
                 wide = [j for j in pair if b["lo"][j, -1] < w_lo or b["hi"][j, -1] > w_hi]
                 if wide:  # inherited from a wider cell: enclosed again on this cell's frequencies
@@ -222,6 +240,7 @@ class SeparableSearch:
             add["lb"].append(np.asarray(r["lb"], dtype=float))
             add["point"].append(np.asarray(r["point"], dtype=float))
             add["smear"].append(np.asarray(r["smear"], dtype=float))
+            add["ub"].append(np.asarray(r["ub"], dtype=float))
             add["id"].append(np.arange(self._next_id, self._next_id + n))
             self._next_id += n
         self._pending = []

@@ -13,7 +13,9 @@ belongs to one cell and spans at least its cell's frequency interval. A cell's p
 the smallest lower bound of its high boxes plus the smallest of its low boxes. A round takes
 the open cells with the lowest bounds (below ``floor``, or more than ``gap`` below the
 smallest evaluated margin, as :class:`~qftopt.certify.branch.MarginSearch`) and halves the
-high and the low box that give each one's bound across their costliest parameter. Where that
+high and the low box that give each one's bound across their costliest parameter, each only
+where its bound has slack (:func:`_slack`: a term already bounded by a value it takes gains
+nothing from a cut). Where that
 is the frequency, the cell itself is halved: its boxes keep their bounds in both halves (a
 bound on a box holds on any part of it), and only the binding pair is enclosed again on each
 half; a box inherited that way is enclosed again on its cell's frequencies when it binds. So a

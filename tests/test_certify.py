@@ -2,6 +2,7 @@
 answers, a counterexample inside a narrow pocket, an honest undecided answer, and the same
 answer on a dask cluster as in this process."""
 
+import dataclasses
 import pathlib
 
 import numpy as np
@@ -12,6 +13,7 @@ from qftopt.certify.delay import DelayStabilitySearch, DelayTarget, quasi_form
 from qftopt.certify.enclose import MarginTarget, Scope
 from qftopt.certify.intervals import Complex, Interval, cexp, cos, log10, sin, sqr
 from qftopt.certify.polynomial import normal_form, routh_stable
+from qftopt.certify.separable import _slack
 from qftopt.certify.stability import StabilitySearch, ZeroTarget
 from qftopt.evaluate.response import db, frequency_response
 from qftopt.spec import members as mem
@@ -216,6 +218,27 @@ def test_a_spread_is_certified_term_by_term_within_the_gap_of_dense_sampling():
     assert s["lower_bound_db"] <= sampled + 1e-9
     assert s["lower_bound_db"] >= sampled - 0.05
     assert s["worst_evaluated_db"] >= s["lower_bound_db"]
+
+
+def test_a_spread_cell_refines_only_the_term_with_slack():
+    """Of a cell's binding pair, a box whose bound is already within a quarter of the other's
+    slack of a value it takes is not cut (qftopt/certify/separable.py, SLACK_SHARE)."""
+    b = {"ub": np.array([1.0, 5.0, 2.0, np.inf]), "lb": np.array([0.999, 3.0, 1.0, 0.0])}
+    assert _slack([0, 1], b) == [1]          # slack 0.001 against 2.0
+    assert _slack([1, 2], b) == [1, 2]       # 2.0 and 1.0: both worth a cut
+    assert _slack([0, 3], b) == [3]          # an uninformative centred value comes first
+    assert _slack([2], b) == [2]
+
+
+def test_a_spread_is_certified_within_a_budget_the_whole_cell_cuts_did_not_meet():
+    """The spread servo's bound (+4.101 dB) with cells cut lazily and only the slack term refined
+    takes 585 boxes (560 for the spread); cutting both binding boxes and re-enclosing every box of
+    a halved cell took 1009 (984), measured on this servo with qftopt.certify.certify. A budget
+    of 800 boxes is therefore met now and was not before."""
+    spec = load_spec(_spread_servo())
+    cert = certify(spec, {"Kp": 8.0, "Ki": 6.0}, dataclasses.replace(spec.certify, max_boxes=800))
+    assert cert.status == "certified"
+    assert abs(cert.specs["spread"]["lower_bound_db"] - 4.1008) < 5e-4
 
 
 def _delayed_integrator(gain: float) -> dict:

@@ -241,6 +241,22 @@ def test_a_spread_is_certified_within_a_budget_the_whole_cell_cuts_did_not_meet(
     assert abs(cert.specs["spread"]["lower_bound_db"] - 4.1008) < 5e-4
 
 
+def test_an_undecided_certificate_resumes_where_its_searches_stopped():
+    """certify(..., resume=cert) goes on with the same searches: 200 boxes leave the spread servo
+    undecided, 2000 more certify it at the one-shot bound (+4.1008 dB, the test above) with the
+    boxes of both calls counted, and a resumed search never restarts (more boxes, not fewer)."""
+    spec = load_spec(_spread_servo())
+    design = {"Kp": 8.0, "Ki": 6.0}
+    first = certify(spec, design, dataclasses.replace(spec.certify, max_boxes=200))
+    assert first.status == "undecided" and first.state is not None
+    again = certify(spec, design, dataclasses.replace(spec.certify, max_boxes=2000), resume=first)
+    assert again.status == "certified" and again.state is None
+    assert abs(again.specs["spread"]["lower_bound_db"] - 4.1008) < 5e-4
+    assert again.boxes > first.boxes and again.seconds >= first.seconds
+    with pytest.raises(ValueError):
+        certify(spec, {"Kp": 9.0, "Ki": 6.0}, resume=first)
+
+
 def _delayed_integrator(gain: float) -> dict:
     """L = K·e^{−τs}/s, τ ∈ [0.5, 1]: s + K·e^{−τs} is stable iff Kτ < π/2 (its roots are
     W(−Kτ)/τ, W Lambert's function)."""

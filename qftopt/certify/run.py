@@ -84,6 +84,9 @@ class Certificate:
     tolerance_db: float
     executor: str = "serial"
     notes: list = field(default_factory=list)
+    state: dict | None = field(default=None, repr=False, compare=False)
+    """An undecided answer's searches, to go on with (``certify(..., resume=...)``); not part of
+    the report."""
 
     def to_dict(self) -> dict:
         """Plain data (the ``certificate`` of the JSON report)."""
@@ -143,7 +146,7 @@ def _fmt(x) -> str:
 
 
 def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | None = None, executor=None,
-            tolerance_db: float | None = None, progress=None) -> Certificate:
+            tolerance_db: float | None = None, progress=None, resume: Certificate | None = None) -> Certificate:
     """Prove (or refute) that a design meets every spec for every member and frequency.
 
     Parameters
@@ -159,6 +162,10 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
         A margin ≥ −tolerance is met (default: the spec's ``check.tolerance_db``).
     progress : callable, optional
         Called with a one-line string after every round.
+    resume : Certificate, optional
+        An undecided certificate of the same spec and design: its searches go on from where
+        they stopped, with this call's budget on top of what they spent (``boxes`` and
+        ``seconds`` of the answer count both).
 
     Returns
     -------
@@ -169,6 +176,12 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
     settings = settings or spec.certify
     design = spec.validate_design(design)
     tol = spec.check.tolerance_db if tolerance_db is None else tolerance_db
+    if resume is not None and resume.state is not None:
+        state = resume.state
+        if state["design"] != design or state["tolerance_db"] != tol:
+            raise ValueError("a certificate resumes on its own design and tolerance only")
+        return _run(spec, design, tol, settings, executor, progress, t0 - resume.seconds, state,
+                    t0 + settings.max_seconds)
     notes: list = []
     scopes = {s: Scope(spec, design, s) for s in spec.scenario_names}
     margin_searches, spec_notes = {}, {}
@@ -226,16 +239,28 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
                 continue
             seen[key] = label
             stab_searches[label] = (item, scen, StabilitySearch(ZeroTarget(scopes[scen], f)))
+    state = {"design": design, "tolerance_db": tol, "margin_searches": margin_searches, "spec_notes": spec_notes,
+             "stab_searches": stab_searches, "stab_notes": stab_notes, "confirmed": set(), "notes": notes}
+    return _run(spec, design, tol, settings, executor, progress, t0, state, t0 + settings.max_seconds)
+
+
+def _run(spec, design, tol, settings, executor, progress, t0, state, budget_end) -> Certificate:
+    """The rounds of :func:`certify` on its searches (``state``), until they are decided or the
+    clock passes ``budget_end`` (``settings.max_boxes`` more boxes at most); ``t0`` is when
+    the certification began (its ``seconds``)."""
+    margin_searches, spec_notes = state["margin_searches"], state["spec_notes"]
+    stab_searches, stab_notes = state["stab_searches"], state["stab_notes"]
+    notes, confirmed = state["notes"], state["confirmed"]
     ex_obj = make_executor(executor if executor is not None else settings.executor)
-    boxes = 0
-    confirmed: set = set()  # the stability searches whose counterexample the exact poles confirmed
+    boxes = sum(m.boxes for m in margin_searches.values()) + sum(s.boxes for _, _, s in stab_searches.values())
+    max_boxes = boxes + settings.max_boxes if boxes else settings.max_boxes
     try:
         while True:
             open_m = [m for m in margin_searches.values() if not m.done]
             open_s = [s for _, _, s in stab_searches.values() if not s.done]
             if not open_m and not open_s:
                 break
-            if boxes >= settings.max_boxes or time.perf_counter() - t0 > settings.max_seconds:
+            if boxes >= max_boxes or time.perf_counter() > budget_end:
                 break
             groups = [(m, m.tasks()) for m in open_m] + [(s, s.tasks()) for s in open_s]
             flat = [t for _, ts in groups for t in ts]
@@ -255,8 +280,11 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
                 break
     finally:
         ex_obj.close()
-    return _answer(spec, design, tol, margin_searches, spec_notes, stab_searches, stab_notes, boxes,
-                   time.perf_counter() - t0, ex_obj.name, notes)
+    cert = _answer(spec, design, tol, margin_searches, spec_notes, stab_searches, stab_notes, boxes,
+                   time.perf_counter() - t0, ex_obj.name, list(notes))
+    if cert.status == "undecided" and not notes:
+        cert.state = state  # its searches can go on (certify(..., resume=cert))
+    return cert
 
 
 def _decided_by_counterexample(spec, design, tol, settings, margin_searches, stab_searches, confirmed) -> str:

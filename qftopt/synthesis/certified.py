@@ -105,6 +105,15 @@ def certify_result(run, result):
         budget = dataclasses.replace(settings, max_seconds=max(FIRST_SLICE * left if not history else left, 1e-3))
         cert = certify(spec, result.design, budget, tolerance_db=result.report.tolerance_db)
         spent += cert.seconds
+        while cert.status == "undecided" and cert.state is not None and not _tighter(cert, settings, spent, solver) \
+                and spent < settings.max_seconds and solver.time_left() > 0:
+            # nothing to give room to (a closed loop's zero exclusion is what is open): the same
+            # searches go on with the rest of the budget
+            before = cert.seconds
+            cert = certify(spec, result.design, dataclasses.replace(settings, max_seconds=settings.max_seconds - spent),
+                           tolerance_db=result.report.tolerance_db, resume=cert)
+            spent += cert.seconds - before
+        cert.state = None  # the searches are not kept with the answer
         if cert.status == "certified" and not result.report.verified:  # never over a failing sampled member
             cert.status = "undecided"
             cert.notes.append("the sampled checker found a failing member: the certificate is withdrawn")

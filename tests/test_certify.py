@@ -11,6 +11,7 @@ import pytest
 from qftopt.certify import certify
 from qftopt.certify.delay import DelayStabilitySearch, DelayTarget, quasi_form
 from qftopt.certify.enclose import MarginTarget, Scope
+from qftopt.certify.hurwitz import positive_polynomials
 from qftopt.certify.intervals import Complex, Interval, cexp, cos, log10, sin, sqr
 from qftopt.certify.polynomial import normal_form, routh_stable
 from qftopt.certify.separable import _slack
@@ -97,12 +98,54 @@ def _stability(spec_dict: dict, boxes: int = 200_000) -> StabilitySearch:
     return search
 
 
-def test_zero_exclusion_proves_a_robustly_stable_interval_polynomial():
+@pytest.fixture
+def zero_exclusion_only(monkeypatch):
+    """The stability search without its Liénard–Chipart shortcut (qftopt/certify/hurwitz.py)."""
+    monkeypatch.setattr("qftopt.certify.stability.certify_hurwitz", lambda *args, **kw: (False, 0))
+
+
+@pytest.mark.parametrize("shortcut", [True, False])
+def test_zero_exclusion_proves_a_robustly_stable_interval_polynomial(shortcut, monkeypatch):
     """s³ + q2 s² + q1 s + q0 is Hurwitz iff q2·q1 > q0 > 0 (Routh). With q2, q1 ∈ [1, 2],
     q0 ∈ [0.5, 0.9] Kharitonov's four polynomials are Hurwitz (the worst, q2 = q1 = 1,
-    q0 = 0.9), so the whole family is (V. L. Kharitonov, Differential'nye Uravneniya 14, 1978)."""
+    q0 = 0.9), so the whole family is (V. L. Kharitonov, Differential'nye Uravneniya 14, 1978):
+    by Liénard–Chipart, and by zero exclusion alone."""
+    if not shortcut:
+        monkeypatch.setattr("qftopt.certify.stability.certify_hurwitz", lambda *args, **kw: (False, 0))
     params = {"a": {"min": 1, "max": 2}, "b": {"min": 1, "max": 2}, "c": {"min": 0.5, "max": 0.9}}
-    assert _stability(_cubic("a", "b", "c", params)).status == "certified"
+    s = _stability(_cubic("a", "b", "c", params))
+    assert s.status == "certified"
+    assert ("Liénard" in s.reason) == shortcut
+
+
+def test_the_hurwitz_polynomials_of_a_cubic_are_its_coefficients_and_routh_product():
+    """For a3 s³ + a2 s² + a1 s + a0, Liénard–Chipart asks a0, a1, a2, a3 > 0 and
+    Δ2 = a2·a1 − a3·a0 > 0 (Gantmacher, vol. 2, ch. XV §13)."""
+    import sympy as sp
+
+    a0, a1, a2, a3 = sp.symbols("a0 a1 a2 a3")
+    polys = positive_polynomials([a0, a1, a2, a3])
+    assert polys[:4] == [a0, a1, a2, a3]
+    assert len(polys) == 5 and sp.expand(polys[4] - (a2 * a1 - a3 * a0)) == 0
+
+
+def test_zero_exclusion_alone_stalls_on_a_loop_stable_by_a_tiny_difference(zero_exclusion_only):
+    """(s² − a)(s + p) + c·k·(s + z), maglev-upper's loop at its optimum (c = 708.4887,
+    p − z = 3.5e-4, k ∈ [1021, 1106], a ∈ [382, 478.5]): Δ2 = c·k·(p − z) > 0 on the whole
+    box, exactly, while near the closed-loop resonance (about 867 rad/s) |D(jω)| is that
+    difference of terms of 6e8. Zero exclusion alone leaves it open after 20 000 boxes."""
+    assert _stability(_maglev_cubic(), boxes=20_000).status == "open"
+
+
+def _maglev_cubic() -> dict:
+    params = {"k": {"min": 1021, "max": 1106}, "a": {"min": 382, "max": 478.5}}
+    return _cubic("850.5796", "708.4887*k - a", "708.4887*k*850.57925 - a*850.5796", params)
+
+
+def test_the_hurwitz_shortcut_certifies_the_tiny_difference():
+    """The same loop with the shortcut: Liénard–Chipart proves it on a few parameter boxes."""
+    s = _stability(_maglev_cubic(), boxes=1)
+    assert s.status == "certified" and "Liénard" in s.reason and s.boxes < 100
 
 
 def test_zero_exclusion_finds_the_unstable_kharitonov_vertex():

@@ -121,8 +121,8 @@ class Certificate:
         st = self.stability
         detail = "; ".join(f"{k}: {v['status']}" + (f" ({v['reason']})" if v.get("reason") else "")
                            for k, v in st.get("loops", {}).items())
-        out.append(f"  certify {'stability':<22} {st['status']:<15} zero exclusion on the jω axis, "
-                   f"every scenario's whole box" + (f" — {detail}" if detail else ""))
+        out.append(f"  certify {'stability':<22} {st['status']:<15} every scenario's whole box (zero exclusion on "
+                   f"the jω axis, or Liénard–Chipart)" + (f" — {detail}" if detail else ""))
         cx = self.counterexample
         if cx is not None:
             who = ", ".join(f"{k}={v:.6g}" for k, v in cx["parameters"].items())

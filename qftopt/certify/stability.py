@@ -20,6 +20,10 @@ Condition 3 is proved by branch and bound over boxes ``θ × [ω_lo, ω_hi]``: a
 the interval enclosure of ``Re D`` or of ``Im D`` (the plain value intersected with the
 mean-value form) excludes 0. At the centre of every box still open the roots of ``D`` are
 computed: one in the right half-plane is a counterexample, an unstable member.
+
+Before the zero exclusion, the Liénard–Chipart criterion on the exact Hurwitz determinants is
+tried over the parameter box alone (:mod:`qftopt.certify.hurwitz`); where it proves every
+member stable, no frequency is searched.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from qftopt.expressions import expr as ex
 from qftopt.certify.branch import CHUNK, split
 from qftopt.certify.enclose import Scope, _tighten
 from qftopt.certify.jets import JETS
+from qftopt.certify.hurwitz import certify_hurwitz
 from qftopt.certify.polynomial import Form, routh_stable
 
 LOW_CELL = 1e-6
@@ -208,6 +213,12 @@ class StabilitySearch:
         self.radius = float(2.0 * max(ratios) * (1 + 1e-12)) if deg else 0.0
         if deg == 0:
             self.status = "certified"
+            return
+        proved, used = certify_hurwitz(t.scope, t.form, 1.0 if np.all(lead_lo > 0) else -1.0)
+        self.boxes += used
+        if proved:
+            self.status = "certified"
+            self.reason = "Liénard–Chipart: every coefficient and Hurwitz determinant proved positive on the box"
             return
         r = self.radius
         n = max(1, math.ceil(-math.log10(LOW_CELL) * CELLS_PER_DECADE))

@@ -41,17 +41,21 @@ def split_dimension(lo: np.ndarray, hi: np.ndarray, smear: np.ndarray, full: np.
     """The coordinate :func:`split` halves for each box.
 
     Where a smear is not finite (the bound is not yet informative), the coordinate widest
-    relative to the whole box, the frequency first while it spans more than
-    :data:`OMEGA_CELL` decades (``full_omega``: the whole range); else the largest smear.
+    relative to the whole box (the frequency in decades), the frequency first while it spans
+    more than :data:`OMEGA_CELL` decades (``full_omega``: the whole range); else the largest
+    smear.
     """
     width = hi - lo
     rel = width / np.where(full > 0, full, 1.0)
     if full_omega is not None and full_omega[0] > 0:
         # a rectangle around D(jω) holds 0 once D turns by about 90° inside the cell: split
-        # the frequency first, down to OMEGA_CELL decades
+        # the frequency first, down to OMEGA_CELL decades; below that, the frequency's share
+        # of the whole range in decades (the range is log-spaced: a cell of 0.006 decade is
+        # 3e-8 of a range of ten decades in rad/s, but 6e-4 of it in decades)
         with np.errstate(divide="ignore", invalid="ignore"):  # a cell from ω = 0 counts as wide
             decades = np.log10(hi[:, -1] / lo[:, -1])
-        rel[:, -1] = np.where(~(decades <= OMEGA_CELL), np.inf, rel[:, -1])
+            span = max(math.log10(full_omega[1] / full_omega[0]), OMEGA_CELL)
+        rel[:, -1] = np.where(~(decades <= OMEGA_CELL), np.inf, decades / span)
     finite = np.all(np.isfinite(smear), axis=1) & np.any(smear > 0, axis=1)
     score = np.where(finite[:, None], np.where(width > 0, smear, -1.0), rel)
     return np.argmax(score, axis=1)

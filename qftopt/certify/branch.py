@@ -71,6 +71,14 @@ def halve(lo: np.ndarray, hi: np.ndarray, dim: np.ndarray) -> tuple:
     return lo2, hi2
 
 
+def halve_widest(lo: np.ndarray, hi: np.ndarray, full: np.ndarray) -> tuple:
+    """Parameter boxes as columns (shape ``(k, n)``) cut in two across the coordinate widest
+    relative to ``full``: box ``i``'s halves at columns ``2i``, ``2i + 1``."""
+    dim = np.argmax((hi - lo) / np.where(full > 0, full, 1.0)[:, None], axis=0)
+    lo2, hi2 = halve(lo.T, hi.T, dim)
+    return np.ascontiguousarray(lo2.T), np.ascontiguousarray(hi2.T)
+
+
 def split(lo: np.ndarray, hi: np.ndarray, smear: np.ndarray, full: np.ndarray, full_omega=None) -> tuple:
     """Halve each box across its costliest coordinate (:func:`split_dimension`).
 

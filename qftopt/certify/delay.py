@@ -398,29 +398,7 @@ class DelayTarget:
         idx = np.array(np.meshgrid(*[np.arange(g)] * k, indexing="ij")).reshape(k, -1) if k else np.zeros((0, 1), int)
         lo = np.array([axes[i][idx[i]] for i in range(k)]).reshape(k, -1)
         hi = np.array([axes[i][idx[i] + 1] for i in range(k)]).reshape(k, -1)
-        n = lo.shape[1]
-        zero = np.zeros(n)
-        out_lo, out_hi = [], []
-        with np.errstate(all="ignore"):
-            mid = 0.5 * lo + 0.5 * hi
-            leaf = self.scope.leaf(lo, hi, zero, zero, k, 0, None, self.form.constants)
-            mleaf = self.scope.leaf(mid, mid, zero, zero, 0, None, None, self.form.constants)
-            for t in trees:
-                j = ex.evaluate(t, JETS, leaf)
-                if j.g is not None and k:
-                    j = _tighten(j, ex.evaluate(t, JETS, mleaf), [(lo, hi, mid, i) for i in range(k)],
-                                 (zero, zero, zero, 0))
-                out_lo.append(np.broadcast_to(_nan_lo(j.v.re.lo), (n,)))
-                out_hi.append(np.broadcast_to(_nan_hi(j.v.re.hi), (n,)))
-        return np.stack(out_lo, axis=1), np.stack(out_hi, axis=1)
-
-
-def _nan_lo(x):
-    return np.where(np.isnan(x), -np.inf, x)
-
-
-def _nan_hi(x):
-    return np.where(np.isnan(x), np.inf, x)
+        return self.scope.enclose_real(trees, self.form.constants, lo, hi)
 
 
 @dataclass

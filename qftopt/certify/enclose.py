@@ -77,6 +77,27 @@ class Scope:
 
         return leaf
 
+    def enclose_real(self, trees: list, constants: dict, lo: np.ndarray, hi: np.ndarray) -> tuple:
+        """Enclosures of real trees in the uncertain parameters alone (a normal form's
+        coefficients, a Hurwitz determinant) on boxes ``lo, hi`` of shape ``(k, n)``: the plain
+        value intersected with the mean-value form about each box's midpoint. Returns
+        ``(lo, hi)`` of shape ``(n, len(trees))`` (not a number: the whole line)."""
+        k, n = lo.shape
+        zero = np.zeros(n)
+        out_lo, out_hi = [], []
+        with np.errstate(all="ignore"):
+            mid = 0.5 * lo + 0.5 * hi
+            leaf = self.leaf(lo, hi, zero, zero, k, 0, None, constants)
+            mleaf = self.leaf(mid, mid, zero, zero, 0, None, None, constants)
+            for t in trees:
+                j = ex.evaluate(t, JETS, leaf)
+                if j.g is not None and k:
+                    j = _tighten(j, ex.evaluate(t, JETS, mleaf), [(lo, hi, mid, i) for i in range(k)],
+                                 (zero, zero, zero, 0))
+                out_lo.append(np.broadcast_to(np.where(np.isnan(j.v.re.lo), -np.inf, j.v.re.lo), (n,)))
+                out_hi.append(np.broadcast_to(np.where(np.isnan(j.v.re.hi), np.inf, j.v.re.hi), (n,)))
+        return np.stack(out_lo, axis=1), np.stack(out_hi, axis=1)
+
     def leaf(self, lo: np.ndarray, hi: np.ndarray, w_lo: np.ndarray, w_hi: np.ndarray, d: int,
              theta_index: int | None, omega_index: int | None, constants: dict | None = None):
         """``leaf(name)`` for :func:`qftopt.expressions.expr.evaluate` on boxes ``θ ∈ [lo, hi]``

@@ -27,8 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from qftopt.expressions import expr as ex
-from qftopt.certify.jets import JETS
+from qftopt.certify.branch import halve_widest
 
 MAX_DEGREE = 6
 """Degree of the characteristic polynomial up to which the determinants are expanded (the
@@ -75,42 +74,22 @@ def prove_positive(scope, trees: list, constants: dict, max_boxes: int = MAX_BOX
         ``(proved, boxes)``: ``proved`` is ``True`` when every sub-box has every lower bound
         positive, ``False`` when a box centre has a polynomial ``≤ 0`` or the budget ran out.
     """
-    from qftopt.certify.enclose import _tighten
-
     blo, bhi = scope.box()
-    k = len(blo)
-    full = np.where(bhi > blo, bhi - blo, 1.0)
     todo_lo, todo_hi = blo[:, None].copy(), bhi[:, None].copy()
     boxes = 0
     while todo_lo.shape[1]:
-        n = todo_lo.shape[1]
-        boxes += n
-        zero = np.zeros(n)
+        boxes += todo_lo.shape[1]
         mid = 0.5 * todo_lo + 0.5 * todo_hi
-        with np.errstate(all="ignore"):
-            leaf = scope.leaf(todo_lo, todo_hi, zero, zero, k, 0, None, constants)
-            mleaf = scope.leaf(mid, mid, zero, zero, 0, None, None, constants)
-            coords = [(todo_lo, todo_hi, mid, i) for i in range(k)]
-            ok = np.ones(n, dtype=bool)
-            for tree in trees:
-                j = ex.evaluate(tree, JETS, leaf)
-                m = ex.evaluate(tree, JETS, mleaf)
-                if j.g is not None and k:
-                    j = _tighten(j, m, coords, (zero, zero, zero, 0))
-                if np.any(np.broadcast_to(m.v.re.hi, (n,)) <= 0):
-                    return False, boxes  # a member where the criterion fails: not for this proof
-                ok &= np.broadcast_to(j.v.re.lo, (n,)) > 0
+        _, at_mid = scope.enclose_real(trees, constants, mid, mid)  # intervals: a float would cancel
+        if np.any(at_mid <= 0):
+            return False, boxes  # a member where the criterion fails: not for this proof
+        lo, _ = scope.enclose_real(trees, constants, todo_lo, todo_hi)
+        ok = np.all(lo > 0, axis=1)
         if np.all(ok):
             return True, boxes
-        if boxes + 2 * int(np.sum(~ok)) > max_boxes or k == 0:
+        if boxes + 2 * int(np.sum(~ok)) > max_boxes or len(blo) == 0:
             return False, boxes
-        lo, hi = todo_lo[:, ~ok], todo_hi[:, ~ok]
-        dim = np.argmax((hi - lo) / full[:, None], axis=0)
-        cols = np.arange(lo.shape[1])
-        cut = 0.5 * lo[dim, cols] + 0.5 * hi[dim, cols]
-        todo_lo, todo_hi = np.repeat(lo, 2, axis=1), np.repeat(hi, 2, axis=1)
-        todo_hi[dim, 2 * cols] = cut
-        todo_lo[dim, 2 * cols + 1] = cut
+        todo_lo, todo_hi = halve_widest(todo_lo[:, ~ok], todo_hi[:, ~ok], bhi - blo)
     return True, boxes
 
 

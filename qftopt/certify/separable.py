@@ -175,11 +175,8 @@ class SeparableSearch:
                 d = np.array([y for _, y in halve_boxes], dtype=int)
                 drop[j] = True
                 lo, hi = halve(b["lo"][j], b["hi"][j], d)
-                for term in range(2):
-                    for t in range(len(self.terms[term])):
-                        sel = np.repeat((b["term"][j] == term) & (b["t"][j] == t), 2)
-                        if np.any(sel):
-                            parts.append((term, t, np.repeat(b["cell"][j], 2)[sel], lo[sel], hi[sel]))
+                parts += self._by_target(np.repeat(b["term"][j], 2), np.repeat(b["t"][j], 2),
+                                         np.repeat(b["cell"][j], 2), lo, hi)
             copies = []
             for c, pair in halve_cells:
                 # the cell's boxes keep their bounds in both halves (a box's bound holds on any
@@ -201,11 +198,7 @@ class SeparableSearch:
                 lo, hi = b["lo"][j].copy(), b["hi"][j].copy()
                 lo[:, -1] = np.maximum(lo[:, -1], self._cells[cells, 0])
                 hi[:, -1] = np.minimum(hi[:, -1], self._cells[cells, 1])
-                for term in range(2):
-                    for t in range(len(self.terms[term])):
-                        sel = (b["term"][j] == term) & (b["t"][j] == t)
-                        if np.any(sel):
-                            parts.append((term, t, cells[sel], lo[sel], hi[sel]))
+                parts += self._by_target(b["term"][j], b["t"][j], cells, lo, hi)
             if copies:
                 extra = {key: [v] for key, v in b.items()}
                 for members, new in copies:
@@ -227,6 +220,16 @@ class SeparableSearch:
                 self._pending.append((term, t, cells[sl], lo[sl], hi[sl]))
                 tasks.append((enclose_task, (target, lo[sl], hi[sl])))
         return tasks
+
+    def _by_target(self, term, t, cells, lo, hi) -> list:
+        """Boxes to enclose as ``(term, t, cells, lo, hi)`` parts, one per target (term, scenario)."""
+        parts = []
+        for a in range(2):
+            for scen in range(len(self.terms[a])):
+                sel = (term == a) & (t == scen)
+                if np.any(sel):
+                    parts.append((a, scen, cells[sel], lo[sel], hi[sel]))
+        return parts
 
     def absorb(self, results: list) -> None:
         """Take the enclosures of the last round's tasks (in task order)."""

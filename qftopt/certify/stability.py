@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from qftopt.expressions import expr as ex
-from qftopt.certify.branch import CHUNK, split
+from qftopt.certify.branch import CHUNK, halve_widest, split
 from qftopt.certify.enclose import Scope, _tighten
 from qftopt.certify.jets import JETS
 from qftopt.certify.hurwitz import certify_hurwitz
@@ -132,32 +132,11 @@ class ZeroTarget:
                 break
             done_lo.append(lo[~bad])
             done_hi.append(hi[~bad])
-            tlo, thi = todo[0][:, bad], todo[1][:, bad]
-            dim = np.argmax((thi - tlo) / np.where(bhi > blo, bhi - blo, 1.0)[:, None], axis=0)
-            cols = np.arange(tlo.shape[1])
-            cut = 0.5 * tlo[dim, cols] + 0.5 * thi[dim, cols]
-            lo2, hi2 = np.repeat(tlo, 2, axis=1), np.repeat(thi, 2, axis=1)
-            hi2[dim, 2 * cols] = cut
-            lo2[dim, 2 * cols + 1] = cut
-            todo = (lo2, hi2)
+            todo = halve_widest(todo[0][:, bad], todo[1][:, bad], bhi - blo)
         return np.concatenate(done_lo), np.concatenate(done_hi)
 
     def _coefficients_on(self, lo: np.ndarray, hi: np.ndarray) -> tuple:
-        k, n = lo.shape
-        zero = np.zeros(n)
-        with np.errstate(all="ignore"):
-            leaf = self.scope.leaf(lo, hi, zero, zero, k, 0, None, self.form.constants)
-            mid = 0.5 * lo + 0.5 * hi
-            mleaf = self.scope.leaf(mid, mid, zero, zero, 0, None, None, self.form.constants)
-            out_lo, out_hi = [], []
-            for c in self.form.den:
-                j = ex.evaluate(c, JETS, leaf)
-                if j.g is not None and k:
-                    j = _tighten(j, ex.evaluate(c, JETS, mleaf), [(lo, hi, mid, i) for i in range(k)],
-                                 (zero, zero, zero, 0))
-                out_lo.append(np.broadcast_to(j.v.re.lo, (n,)))
-                out_hi.append(np.broadcast_to(j.v.re.hi, (n,)))
-        return np.stack(out_lo, axis=1), np.stack(out_hi, axis=1)
+        return self.scope.enclose_real(self.form.den, self.form.constants, lo, hi)
 
 
 def exclude_task(target: ZeroTarget, lo, hi):

@@ -25,11 +25,12 @@ than chunks of 500 000 (measured 268 ms vs 564 ms for 4033 members × 801 points
 
 
 def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, cache: dict,
-                  subtrees: dict | None = None, keep: set | None = None, measured=None):
+                  subtrees: dict | None = None, keep: set | None = None, measured=None, sampled=None):
     """``leaf(name)`` for :func:`qftopt.expressions.expr.evaluate`: member values, tunables, blocks (memoized
     in ``cache``); with ``subtrees``, equal sub-expressions of different blocks (``1 + LO + LI``
     in both ``T`` and ``TD``) are evaluated once too (only those in ``keep``). A measured
-    block is ``measured(name)``."""
+    block is ``measured(name)``, a synthetic name of a sampled loop ``sampled(name)``
+    (:mod:`qftopt.evaluate.discrete`)."""
 
     def leaf(name: str):
         if name == ex.S:
@@ -43,6 +44,9 @@ def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, ca
         if name in design:
             return design[name]
         if name in cache:
+            return cache[name]
+        if sampled is not None and name not in spec.blocks:
+            cache[name] = sampled(name)
             return cache[name]
         out = ex.evaluate(spec.blocks[name], ops, leaf, subtrees, keep)
         cache[name] = out
@@ -115,7 +119,8 @@ def frequency_response(
         known = constants["chunks"].get(start) if constants is not None else None
         subtrees: dict = dict(known) if known else {}
         leaf = _leaf_factory(spec, values, design, s, ex.NUMPY, cache, subtrees, keep,
-                             lambda name, values=values, s=s: _measured_response(spec, name, values, s))
+                             lambda name, values=values, s=s: _measured_response(spec, name, values, s),
+                             _sampled_response(spec, values, s))
         with np.errstate(all="ignore"):
             for key, node in nodes.items():
                 val = ex.evaluate(node, ex.NUMPY, leaf, subtrees, keep)
@@ -170,6 +175,15 @@ def _design_free(roots, blocks: Mapping, bound: set) -> set[int]:
         else:
             stack += children(node)
     return out
+
+
+def _sampled_response(spec: Spec, values: Mapping, s: np.ndarray):
+    """``sampled(name)`` of :func:`_leaf_factory` at ``s = jω`` (``None`` for a continuous spec)."""
+    if spec.sampled is None:
+        return None
+    from qftopt.evaluate import discrete
+
+    return lambda name: discrete.response(spec, name, values, s)
 
 
 def _measured_response(spec: Spec, name: str, values: Mapping, s: np.ndarray) -> np.ndarray:
@@ -238,7 +252,7 @@ use the exact delay."""
 
 def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
                        nodes: Mapping[str, ex.Node], rational_only: bool = True,
-                       pade_order: int | None = None, measured_as_one: bool = False) -> dict:
+                       pade_order: int | None = None, measured_as_one: bool = False, plane: str = "s") -> dict:
     """Exact zero/pole/gain forms of expressions for every member (batched).
 
     Parameters
@@ -252,6 +266,9 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
         Take every measured block as 1, times ``1/s**origin_poles`` of its declared poles at the
         origin (the rational part of a loop, whose poles the Nyquist count needs); otherwise an
         expression with a measured block has no form.
+    plane : {"s", "w"}
+        ``w``: the forms of a sampled spec's rewritten expressions in the w-plane
+        (:mod:`qftopt.evaluate.discrete`); in ``s`` they have none (:class:`NotRational`).
 
     Returns
     -------
@@ -277,7 +294,15 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
             return ops.power(s_variable(n), -spec.measured[name].origin_poles)
         raise NotRational(f"the measured block {name} has no zero/pole/gain form")
 
-    leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep, measured)
+    def sampled(name):
+        from qftopt.evaluate import discrete
+
+        if plane == "w":
+            return discrete.form(spec, name, family)
+        raise NotRational(f"{name} belongs to the sampled loop: it has a w-plane form only")
+
+    leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep, measured,
+                         sampled if spec.sampled is not None else None)
     out = {}
     for key, node in nodes.items():
         try:

@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from qftopt.expressions import expr as ex
+from qftopt.spec import sampled
 from qftopt.spec import structures as st
 from qftopt.kinds import KINDS
 from qftopt.kinds import loop as loop_kinds
@@ -29,7 +30,7 @@ TOP_KEYS = (
     "name", "description", "source", "parameters", "scenarios", "nominal_scenario", "sampling",
     "blocks", "tunables", "specs", "objective", "reference_designs", "check", "solve",
     "views", "simulation", "controller", "loop", "certify",
-)
+) + sampled.KEYS
 REQUIRED_TOP = ("parameters", "blocks", "tunables", "specs", "objective")
 
 MEASURED_KEY = "measured:member"
@@ -425,6 +426,9 @@ class Spec:
         How the QFT views see the loop (:mod:`qftopt.spec.views`), checked at load time.
     certify : CertifySettings
         Settings of the certifier (``certify:``).
+    sampled : SampledLoop or None
+        The sampled loop of a spec with ``sampling_time`` (:mod:`qftopt.spec.sampled`); its
+        items' expressions and ``loop.L`` are then the rewritten ones.
     """
 
     name: str
@@ -452,6 +456,7 @@ class Spec:
     notes: list = field(default_factory=list)
     views: Any = field(default=None, repr=False)
     certify: CertifySettings = field(default_factory=CertifySettings)
+    sampled: Any = None
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import spec_repr
@@ -658,6 +663,7 @@ def _build(data: Mapping, file: str) -> Spec:
     if has_measured:  # a wholly measured family needs no parameters
         required = tuple(k for k in required if k != "parameters")
     _keys(data, "", TOP_KEYS, required)
+    discrete = {sampled.Z} if sampled.sampling_time(data) is not None else set()  # z: the shift operator
     data = _expand_controllers(data)
     if has_measured and data.get("parameters") is None:
         parameters, scenario_params = {}, {}
@@ -679,8 +685,8 @@ def _build(data: Mapping, file: str) -> Spec:
             raise SpecError(f"{name!r} is already a {parameters[name].kind} parameter", f"tunables.{name}")
     measured, labels, notes = _measured_blocks(data.get("blocks"), parameters, tunables, file)
     rational = {k: v for k, v in data["blocks"].items() if k not in measured} if measured else data.get("blocks")
-    blocks, block_text = _blocks(rational, parameters, tunables, measured)
-    known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S}
+    blocks, block_text = _blocks(rational, parameters, tunables, measured, discrete)
+    known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S} | discrete
     loop_text = loop_kinds.loop_description(data.get("loop"))
     loop = {}
     for key, text in loop_text.items():
@@ -737,6 +743,8 @@ def _build(data: Mapping, file: str) -> Spec:
 
     check_proper(spec)
     spec.views = view_settings(spec)
+    if discrete:  # the sampled loop: derived once, the expressions rewritten (qftopt/spec/sampled.py)
+        spec = sampled.apply(spec, data)
     return spec
 
 
@@ -984,7 +992,8 @@ def _measured_ranges(items: list, blocks: dict, measured: dict, notes: list) -> 
     return out
 
 
-def _blocks(data: Any, parameters: dict, tunables: dict, measured: dict | None = None) -> tuple[dict, dict]:
+def _blocks(data: Any, parameters: dict, tunables: dict, measured: dict | None = None,
+            reserved: set = frozenset()) -> tuple[dict, dict]:
     measured = measured or {}
     if measured and not data:
         return {}, {}
@@ -999,7 +1008,7 @@ def _blocks(data: Any, parameters: dict, tunables: dict, measured: dict | None =
             raise SpecError("this name is already a parameter or a tunable", f"blocks.{name}")
         blocks[name] = ex.parse(value, f"blocks.{name}")
         text[name] = str(value)
-    known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S}
+    known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S} | set(reserved)
     for name, node in blocks.items():
         unknown = ex.names(node) - known
         if unknown:
@@ -1452,7 +1461,7 @@ def _convert_interop(data: Mapping) -> Mapping:
 
 def _expand_controllers(data: Mapping) -> Mapping:
     """Merge the blocks and tunables of the ``controller`` entries; expand ``objective: {hf_gain: name}``."""
-    blocks, tunables, hf = st.expand_controllers(data.get("controller"))
+    blocks, tunables, hf = st.expand_controllers(data.get("controller"), sampled.sampling_time(data))
     out = dict(data)
     if blocks:
         given_b = data.get("blocks") or {}

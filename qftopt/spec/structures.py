@@ -15,7 +15,13 @@ Structures (``k`` the gain, ``z`` real zeros, ``p`` real poles, ``(ωn, ζ)`` co
 - ``lead_lag``: ``gain_zero_pole`` in Bode form with one zero and one pole per section;
 - ``pi``: ``kp + ki/s``; ``pid``: ``kp + ki/s + kd·s/(tf·s + 1)`` (derivative filter ``tf``);
 - ``complex_pair``: a unity-DC-gain factor ``s²/ωn² + 2ζ s/ωn + 1`` (``role: zero``) or its
-  inverse (``role: pole``).
+  inverse (``role: pole``);
+- in a sampled spec (``sampling_time``), controllers written in ``z``
+  (:mod:`qftopt.spec.z_structures`): ``z_gain_zero_pole``, ``k · Π(z − z_i) / ((z − 1)^I · Π(z − p_j))``,
+  and ``z_pi``, the incremental PI ``u_k = u_{k−1} + kp·(e_k − e_{k−1}) + ki·T·e_k``.
+
+A ``controller:`` entry of a sampled spec may name its ``discretization`` map
+(:mod:`qftopt.spec.sampled`).
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from typing import Any, Mapping
 
 from qftopt.errors import SpecError
 
-STRUCTURES = ("gain_zero_pole", "lead_lag", "pi", "pid", "complex_pair")
+STRUCTURES = ("gain_zero_pole", "lead_lag", "pi", "pid", "complex_pair", "z_gain_zero_pole", "z_pi")
 
 FREQ_DEFAULT = {"min": 0.01, "max": 1000.0, "unit": "rad/s"}
 """Default bounds of a real pole or zero or a natural frequency (rad/s)."""
@@ -41,6 +47,8 @@ ENTRY_KEYS = {
     "pi": (),
     "pid": ("filter",),
     "complex_pair": ("role",),
+    "z_gain_zero_pole": ("zeros", "poles", "integrator"),
+    "z_pi": (),
 }
 """Structure-specific keys of a ``controller`` entry (besides name, structure, prefix, log, bounds)."""
 
@@ -151,13 +159,15 @@ def _gzp(b: _Builder, zeros: int, poles: int, czeros: int, cpoles: int, integrat
     return text, hf_text
 
 
-def expand_controllers(data: Any) -> tuple[dict, dict, dict]:
+def expand_controllers(data: Any, sampling_time: float | None = None) -> tuple[dict, dict, dict]:
     """Expand the ``controller`` list into blocks and tunables.
 
     Parameters
     ----------
     data : list or None
         The ``controller`` entries of a spec.
+    sampling_time : float or None
+        The spec's ``sampling_time`` (s), which the structures written in ``z`` need.
 
     Returns
     -------
@@ -230,6 +240,10 @@ def expand_controllers(data: Any) -> tuple[dict, dict, dict]:
             else:
                 raise SpecError("a PID without derivative filter is improper (its gain grows without bound); "
                                 "use filter: true", f"{path}.filter")
+        elif structure.startswith("z_"):
+            from qftopt.spec import z_structures
+
+            text, hf_text = z_structures.expand(structure, b, entry, path, sampling_time)
         else:  # complex_pair
             role = entry.get("role", "pole")
             if role not in ("zero", "pole"):
@@ -239,7 +253,7 @@ def expand_controllers(data: Any) -> tuple[dict, dict, dict]:
                          log_ok=False)
             factor = f"(s**2/{wn}**2 + 2*{zeta}*s/{wn} + 1)"
             text, hf_text = (factor, f"1/{wn}**2") if role == "zero" else (f"1/{factor}", f"{wn}**2")
-        allowed = {"name", "structure", "prefix", "log", "description"} | set(ENTRY_KEYS[structure])
+        allowed = {"name", "structure", "prefix", "log", "description", "discretization"} | set(ENTRY_KEYS[structure])
         for key in entry:
             if key not in allowed and key not in b.used_keys:
                 suffixes = sorted({k[len(prefix):] for k in b.tunables} | _groups(structure))
@@ -258,4 +272,4 @@ def expand_controllers(data: Any) -> tuple[dict, dict, dict]:
 def _groups(structure: str) -> set:
     return {"gain_zero_pole": {"k", "zero", "pole", "wn_zero", "zeta_zero", "wn_pole", "zeta_pole"},
             "lead_lag": {"k", "zero", "pole"}, "pi": {"kp", "ki"}, "pid": {"kp", "ki", "kd", "tf"},
-            "complex_pair": {"wn", "zeta"}}[structure]
+            "complex_pair": {"wn", "zeta"}, "z_gain_zero_pole": {"k", "zero", "pole"}, "z_pi": {"kp", "ki"}}[structure]

@@ -40,6 +40,7 @@ import numpy as np
 from qftopt.expressions import expr as ex
 from qftopt.spec.members import Family
 from qftopt.expressions.zpk import MATCH_RTOL, _poly, roots_batched
+from qftopt.synthesis import sampled_rows
 
 PADE_ORDER = 4
 """Order of the Padé model of each delay ``exp(-tau*s)`` in the stability constraints only (the
@@ -118,6 +119,7 @@ class FactoredEvaluator:
     def __init__(self, spec, tunables: dict, params: dict):
         self.spec, self.tunables, self.params = spec, tunables, params
         self.polys: dict = {0: [ca.SX(0), ca.SX(1)]}  # factor key → coefficients; key 0 is s
+        self.leaves: dict = {}  # name → its value, for names no block or parameter defines
         self._memo: dict = {}
         self._keep: list = []  # the nodes whose identities key the memo stay alive
 
@@ -156,6 +158,8 @@ class FactoredEvaluator:
             return _Rat(ca.SX(self.tunables[name]))
         if name in self.params:
             return _Rat(self.params[name])
+        if name in self.leaves:
+            return self.leaves[name]
         return self(self.spec.blocks[name])
 
     def _pade(self, a: _Rat) -> _Rat:
@@ -300,13 +304,20 @@ class StabilityModel:
         self.x = ca.SX.sym("x", len(scaling.names))
         # a measured block has no rational model: no stability rows (the checker's Nyquist count judges)
         exprs = {} if spec.measured else {item.expr_name: item.expr for item in spec.specs}
+        self.held = None
+        if spec.sampled is not None and not spec.measured:  # rows in w: |z| < 1 is Re w < 0
+            exprs = sampled_rows.closed_loops(spec)
+            self.held = sampled_rows.HeldCoefficients(spec)
         used = set()
         for node in exprs.values():
             used |= _names_deep(node, spec.blocks)
         self.param_names = [n for n in spec.parameters if n in used]
+        self.param_names += self.held.names if self.held is not None else []
         self.p = ca.SX.sym("p", len(self.param_names))
         params = {n: self.p[i] for i, n in enumerate(self.param_names)}
         ev = FactoredEvaluator(spec, scaling.symbols(self.x), params)
+        if self.held is not None:
+            ev.leaves = self.held.leaves(params, ev)
         den: dict = {}
         num: dict = {}
         for node in exprs.values():
@@ -346,7 +357,8 @@ class StabilityModel:
         """Parameter matrix (members × parameters) in the model's order."""
         if not self.param_names:
             return np.zeros((len(family), 0))
-        return np.stack([np.asarray(family.values[n], dtype=float) for n in self.param_names], axis=1)
+        values = family.values if self.held is None else {**family.values, **self.held.values(family)}
+        return np.stack([np.asarray(values[n], dtype=float) for n in self.param_names], axis=1)
 
     def coefficients(self, i: int, x: np.ndarray, pv: np.ndarray) -> np.ndarray:
         """Ascending coefficients of factor ``i`` for every member (rows), at scaled design ``x``."""

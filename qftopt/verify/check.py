@@ -39,6 +39,7 @@ from qftopt.errors import SpecError
 from qftopt.spec.format import MEASURED_KEY, CheckSettings, ParameterKind, Spec, SpecItem, load_spec
 from qftopt.verify.instability import InstabilitySearch, search_instability
 from qftopt.verify.stability import StabilityResult, check_stability
+from qftopt.verify import sampled as sampled_checks
 from qftopt.common.threads import single_blas_thread
 from qftopt.verify.margins import MarginResult, loop_margins
 
@@ -416,9 +417,13 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                 dense.add(extra, offset=len(family))
                 family = mem.concat([family, extra])
         closed_loops = {item.expr_name: item.expr for item in spec.specs}
+        if spec.sampled is not None:  # the closed-loop poles of a sampled loop are those of its w-plane forms
+            closed_loops = {name: spec.sampled.characteristic[name] for name in closed_loops}
         instability = InstabilitySearch(reason="off (check.instability_search)")
         if getattr(settings, "instability_search", True):
             forms = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
+            if spec.sampled is not None:
+                forms = sampled_checks.forms(spec, family, design)
             instability = search_instability(spec, family, design, closed_loops, forms)
             if instability.members:
                 extra = mem.concat(instability.members)
@@ -432,7 +437,10 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
             results.append(_refine(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), margin,
                                    hi, lo, omega, describe, settings.tolerance_db, between=item.omega.data is None))
-        stability = check_stability(spec, family, design, closed_loops, describe, tfs)
+        if spec.sampled is not None:
+            stability = sampled_checks.check_stability(spec, family, design, describe)
+        else:
+            stability = check_stability(spec, family, design, closed_loops, describe, tfs)
         verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
         for item, r in zip(spec.specs, results):
             _design_frequency_margin(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), r,
@@ -488,6 +496,8 @@ def _background():
 def _margins_of(spec: Spec, design: dict, family: Family) -> MarginResult | None:
     """Worst loop margins of ``L`` over ``family`` (``None`` when ``L`` has no exact form)."""
     with single_blas_thread():
+        if spec.sampled is not None:
+            return sampled_checks.margins(spec, family, design, _describer(spec, family))
         try:
             tf_loop = transfer_functions(spec, family, design, {"L": spec.loop["L"]})["L"]
         except NotRational:

@@ -128,7 +128,7 @@ def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tf
         def values(points: np.ndarray, scenario=scenario) -> np.ndarray:
             fam = mem.from_unit(spec, scenario, points, ORIGIN)
             try:
-                forms = transfer_functions(spec, fam, design, sub)
+                forms = transfer_functions(spec, fam, design, sub, plane="s" if spec.sampled is None else "w")
             except (SpecError, NotRational, ZeroDivisionError, FloatingPointError):
                 return np.full(len(points), -np.inf)
             return max_real_parts(forms, len(points))

@@ -69,6 +69,8 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
         lines.append(f"  evaluation: the zero/pole/gain forms of {', '.join(evaluation['direct'])} disagree with the "
                      f"direct evaluation by up to {evaluation['zpk_gap_db']:.3g} dB: direct values on the grid, in "
                      "the refinement and at the design frequencies")
+    if spec.sampled is not None:
+        lines.append(f"  {sampled_line(spec)}")
     if spec.measured:
         lines.append(f"  family: {len(spec.measured_labels)} measured plants ({', '.join(spec.measured_labels[:6])}"
                      f"{', ...' if len(spec.measured_labels) > 6 else ''}) x the parametric members; measured blocks "
@@ -92,10 +94,13 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     st = report.stability
     method = getattr(st, "method", "poles")
     decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed or measured loop)",
-               "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops"}[method]
+               "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops",
+               "discrete poles (|z| < 1)": "the exact discrete closed-loop poles (|z| < 1)"}.get(method, method)
     if st.stable:
         largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"
                    if np.isfinite(st.max_real_pole) else "no finite pole list")
+        if getattr(st, "max_pole_radius", None) is not None:
+            largest = f"largest closed-loop |z| {st.max_pole_radius:.6g}, w-plane real part {st.max_real_pole:.4g} 1/s"
         lines.append(f"  stability: all {st.members_checked} members stable ({largest}); decided by {decided}")
     elif getattr(st, "undecided_count", 0):
         rest = st.unstable_count - st.undecided_count
@@ -249,3 +254,14 @@ def format_solve(spec: Spec, result) -> str:
                  f"last NLP {result.nlp.get('variables', 0)} variables x {result.nlp.get('constraints', 0)} "
                  f"constraints, {result.nlp.get('ipopt_iterations', 0)} Ipopt iterations")
     return "\n".join(lines)
+
+
+def sampled_line(spec) -> str:
+    """What a sampled spec's loop is, in one line (sampling time, hold, delay, each controller's map)."""
+    loop = spec.sampled
+    T = loop.sampling_time
+    maps = ", ".join(f"{name} {d.describe()}" for name, d in loop.controllers.items())
+    delay = f", computation delay {loop.computation_delay} sample{'s' if loop.computation_delay != 1 else ''}" \
+        if loop.computation_delay else ""
+    return (f"sampled loop: T = {T:g} s ({1 / T:.6g} Hz), zero-order hold{delay}; controllers: {maps}; "
+            f"specs at z = e^(jωT), ω < π/T = {loop.nyquist:.6g} rad/s")

@@ -1,0 +1,253 @@
+"""Values of the sampled loop's synthetic names (:mod:`qftopt.spec.sampled`) for the evaluators.
+
+The rewritten expressions of a sampled spec hold three kinds of synthetic names:
+
+- :data:`~qftopt.spec.sampled.W`, the w-plane variable: ``j·(2/T)·tan(ωT/2)`` at the frequency
+  ``ω`` (:func:`~qftopt.evaluate.hold.warp`), and the variable itself in a w-plane form;
+- the held paths: per member, the exact zero-order-hold equivalent of the plant path in the
+  w-plane (:func:`~qftopt.evaluate.hold.zoh_forms`, the computation delay included), kept per
+  member in the spec's sampled loop (so a member's forms are computed once);
+- the continuous paths: the expression at ``s = jω``; they have no w-plane form.
+
+:func:`response` serves :func:`qftopt.evaluate.response.frequency_response` (``s = jω``) and
+:func:`form` serves :func:`qftopt.evaluate.response.transfer_functions` in the w-plane.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Mapping
+
+import numpy as np
+
+from qftopt.errors import SpecError
+from qftopt.evaluate.hold import warp, zoh_forms
+from qftopt.expressions.zpk import NotRational, Zpk, s_variable
+from qftopt.spec.sampled import HELD, W
+
+_LOCK = threading.RLock()
+
+CACHE_MEMBERS = 200_000
+"""Members whose held-path forms a spec's sampled loop keeps (then it starts over)."""
+
+RECENT = 64
+"""Member sets (the chunks of the last evaluations) whose assembled forms are kept as they are."""
+
+
+def is_leaf(spec, name: str) -> bool:
+    """Whether ``name`` is a synthetic name of the spec's sampled loop."""
+    return spec.sampled is not None and name in spec.sampled.leaves
+
+
+def response(spec, name: str, values: Mapping, s: np.ndarray) -> np.ndarray:
+    """The value of a synthetic name at ``s = jω`` for the members of ``values``.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter name → member values (rows), as :func:`~qftopt.evaluate.response.frequency_response` holds them.
+    s : array
+        ``jω``, shape ``(1, m)`` or one row per member.
+    """
+    loop = spec.sampled
+    T = loop.sampling_time
+    omega = np.imag(np.asarray(s))
+    if name == W:
+        return 1j * warp(omega, T)
+    if name in loop.held:
+        forms = held_forms(spec, name, values)
+        nu = 1j * warp(omega, T)
+        if nu.ndim == 2 and nu.shape[0] > 1:
+            return _per_member(forms, nu)
+        return forms(np.ravel(nu))
+    from qftopt.evaluate.response import _leaf_factory
+    from qftopt.expressions import expr as ex
+
+    leaf = _leaf_factory(spec, values, {}, s, ex.NUMPY, {})
+    with np.errstate(all="ignore"):
+        return ex.evaluate(loop.continuous[name], ex.NUMPY, leaf)
+
+
+def form(spec, name: str, family) -> Zpk:
+    """The w-plane form of a synthetic name for the members of ``family``.
+
+    Raises
+    ------
+    NotRational
+        For a continuous path (a function of ``jω``, not of ``w``).
+    """
+    if name == W:
+        return s_variable(len(family))
+    if name in spec.sampled.held:
+        return held_forms(spec, name, family.values)
+    raise NotRational(f"the continuous path {spec.sampled.continuous[name]!r} has no w-plane form")
+
+
+def held_forms(spec, name: str, values: Mapping) -> Zpk:
+    """The w-plane forms of held path ``name`` for the members of ``values`` (computed once per member;
+    the check's loop margins ask from a second thread)."""
+    with _LOCK:
+        return _held_forms(spec, name, values)
+
+
+def _held_forms(spec, name: str, values: Mapping) -> Zpk:
+    store = spec.sampled.cache.get(name)
+    if store is None:
+        store = spec.sampled.cache[name] = _Store()
+    cols = [np.asarray(values[k], dtype=float).reshape(-1) for k in sorted(values, key=str)]
+    table = np.ascontiguousarray(np.stack(cols, axis=1) if cols else np.zeros((1, 0)))
+    whole = table.tobytes() + bytes(str(table.shape), "ascii")
+    hit = store.recent.get(whole)
+    if hit is not None:
+        return hit
+    out = _lookup(spec, name, values, store, table)
+    if len(store.recent) >= RECENT:
+        store.recent.pop(next(iter(store.recent)))
+    store.recent[whole] = out
+    return out
+
+
+def _lookup(spec, name: str, values: Mapping, store: "_Store", table: np.ndarray) -> Zpk:
+    """The forms of the members of ``table`` (rows of their values), computing the new ones."""
+    keys = table.view(np.dtype((np.void, table.dtype.itemsize * table.shape[1]))).ravel() if table.shape[1] \
+        else np.zeros(len(table), dtype="V1")
+    index = store.index
+    rows = np.fromiter((index.get(key.tobytes(), -1) for key in keys), dtype=np.int64, count=len(keys))
+    missing = np.flatnonzero(rows < 0)
+    if len(missing):
+        _, first = np.unique(keys[missing], return_index=True)
+        firsts = missing[np.sort(first)]
+        if store.count + len(firsts) > CACHE_MEMBERS:
+            store.clear()
+        computed = _compute(spec, name, {k: np.asarray(values[k], dtype=float).reshape(-1)[firsts] for k in values})
+        start = store.add(computed)
+        for j, i in enumerate(firsts):
+            index[keys[i].tobytes()] = start + j
+        rows = np.fromiter((index[key.tobytes()] for key in keys), dtype=np.int64, count=len(keys))
+    return store.take(rows)
+
+
+class _Store:
+    """Held-path forms of the members seen so far, stacked (``nan``-padded roots)."""
+
+    def __init__(self):
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget every member."""
+        self.recent: dict = {}
+        self.index: dict = {}
+        self.parts: list = []
+        self.count = 0
+        self._joined = None
+
+    def add(self, forms: Zpk) -> int:
+        """Keep ``forms``; the position of its first member."""
+        start = self.count
+        self.parts.append(forms)
+        self.count += len(forms)
+        self._joined = None
+        return start
+
+    def take(self, rows: np.ndarray) -> Zpk:
+        """The forms at positions ``rows``."""
+        if self._joined is None:
+            from qftopt.expressions.zpk import concat
+
+            self._joined = concat(self.parts) if len(self.parts) > 1 else self.parts[0]
+            self.parts = [self._joined]
+        return self._joined.take(rows)
+
+
+def _compute(spec, name: str, values: dict) -> Zpk:
+    """Held path forms for members given by their values (no cache)."""
+    from qftopt.evaluate.response import transfer_functions
+    from qftopt.spec.members import Family
+
+    n = len(next(iter(values.values()))) if values else 1
+    family = Family(values, np.full(n, "", dtype=object), np.full(n, "", dtype=object))
+    loop = spec.sampled
+    node = loop.held[name]
+    try:
+        tf = transfer_functions(spec, family, {}, {name: node})[name]
+    except NotRational:
+        raise SpecError(f"the plant path {_text(node)} has no zero/pole/gain form (a sum of differently delayed "
+                        "terms): no hold equivalent", "sampling_time", file=spec.file) from None
+    try:
+        return zoh_forms(tf, loop.sampling_time, loop.computation_delay)
+    except ValueError as exc:
+        raise SpecError(f"the plant path {_text(node)}: {exc}", "sampling_time", file=spec.file) from None
+
+
+def _text(node) -> str:
+    from qftopt.expressions import expr as ex
+
+    return ex.to_text(node)
+
+
+def _per_member(forms: Zpk, s: np.ndarray) -> np.ndarray:
+    """Each member's form at its own points (rows of ``s``)."""
+    out = np.empty(s.shape, dtype=complex)
+    for i in range(len(forms)):
+        out[i] = forms.take([i])(s[i])[0]
+    return out
+
+
+def held_names(spec) -> list:
+    """The held paths of a sampled spec, in order (``[]`` for a continuous spec)."""
+    return [] if spec.sampled is None else sorted(spec.sampled.held, key=lambda n: int(n[len(HELD):]))
+
+
+def held_coefficients(spec, values: Mapping) -> tuple:
+    """The held paths over one shared denominator, as polynomial coefficients per member.
+
+    Every held path starts at the one hold, so their w-plane forms share the plant's poles: the
+    shared denominator ``D(w)`` holds every pole of every path (each as often as the path that
+    has it most often), and path ``k`` is ``N_k(w)/D(w)``.
+
+    Returns
+    -------
+    den : array, shape (n, d + 1)
+        Ascending coefficients of ``D`` (monic; zero-padded above each member's degree).
+    nums : dict
+        Held path name → ascending coefficients of ``N_k``, shape ``(n, d + 1)``.
+    """
+    from qftopt.expressions.zpk import MATCH_RTOL
+
+    names = held_names(spec)
+    forms = {name: held_forms(spec, name, values) for name in names}
+    n = len(next(iter(forms.values()))) if forms else 0
+    dens, nums = [], {name: [] for name in names}
+    for i in range(n):
+        shared: list = []
+        own: dict = {}
+        for name in names:
+            _, _, poles = forms[name].member(i)
+            used = [False] * len(shared)
+            mine = []
+            for p in poles:
+                hit = next((j for j, q in enumerate(shared) if not used[j] and
+                            abs(q - p) <= MATCH_RTOL * max(abs(p), abs(q), 1e-300) or (not used[j] and q == p)), None)
+                if hit is None:
+                    shared.append(p)
+                    used.append(True)
+                    hit = len(shared) - 1
+                else:
+                    used[hit] = True
+                mine.append(hit)
+            own[name] = mine
+        dens.append(np.poly(np.array(shared, dtype=complex)).real[::-1] if shared else np.ones(1))
+        for name in names:
+            k, zeros, _ = forms[name].member(i)
+            rest = [shared[j] for j in range(len(shared)) if j not in set(own[name])]
+            roots = np.concatenate([zeros, np.array(rest, dtype=complex)])
+            nums[name].append(k * np.poly(roots).real[::-1] if len(roots) else np.array([k]))
+    width = max([len(d) for d in dens] + [len(c) for v in nums.values() for c in v] + [1])
+
+    def table(rows):
+        out = np.zeros((n, width))
+        for i, c in enumerate(rows):
+            out[i, :len(c)] = c
+        return out
+
+    return table(dens), {name: table(rows) for name, rows in nums.items()}

@@ -87,4 +87,5 @@ def solve(spec, progress=None, **options):
         certification_tolerance(spec)
     result = _solve(spec, progress=progress, **options)
     result.at_box_limits = at_box_limits(spec, result.design)
+    result.spec = spec
     return result

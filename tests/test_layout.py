@@ -24,15 +24,17 @@ ALLOWED = {
     "evaluate": BASE | {"expressions", "kinds", "spec"},
     "verify": BASE | {"expressions", "kinds", "spec", "evaluate"},
     "certify": BASE | {"expressions", "kinds", "spec", "evaluate", "verify"},
+    # a design's controllers as they run (difference equations, C, Python), for the result and the CLI
+    "export": BASE | {"expressions", "kinds", "spec", "evaluate"},
     # certified synthesis (qftopt/synthesis/certified.py) asks the certifier, as the rounds ask the checker
-    "synthesis": BASE | {"expressions", "kinds", "spec", "evaluate", "verify", "certify"},
+    "synthesis": BASE | {"expressions", "kinds", "spec", "evaluate", "verify", "certify", "export"},
     "views": BASE | {"expressions", "kinds", "spec", "evaluate", "verify"},
     # the hook to nonlinear models; the report and the CLI reach a model only through it
     "validation": BASE,
     "servo": BASE | {"expressions", "kinds", "spec", "evaluate", "verify", "views", "validation"},
     "report": BASE | {"expressions", "kinds", "spec", "evaluate", "verify", "views", "validation"},
     "cli": BASE | {"expressions", "kinds", "spec", "evaluate", "verify", "certify", "synthesis", "views",
-                   "validation", "report", "api"},
+                   "validation", "report", "api", "export"},
 }
 
 

@@ -2,7 +2,8 @@
 
 :mod:`~qftopt.cli.commands` (the parser, ``solve`` and ``check``), :mod:`~qftopt.cli.certify`
 (the certifier's flags), :mod:`~qftopt.cli.views`
-(``plot``, ``report``), :mod:`~qftopt.cli.simulate` (``simulate``).
+(``plot``, ``report``), :mod:`~qftopt.cli.simulate` (``simulate``), :mod:`~qftopt.cli.export`
+(``export``: a solve's controllers as C, Python or JSON).
 """
 
 from qftopt.cli.commands import main

@@ -204,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plots", metavar="DIR", help="write Nichols charts, closed-loop families and steps here")
     p.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
     p.set_defaults(func=_cmd_solve)
+    from qftopt.cli import export as cli_export
     from qftopt.cli import measure as cli_measure
     from qftopt.cli import simulate as cli_simulate
     from qftopt.cli import views as cli_views
@@ -211,6 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_views.add_subcommands(sub)
     cli_simulate.add_subcommands(sub)
     cli_measure.add_subcommands(sub)
+    cli_export.add_subcommands(sub)
     return parser
 
 

@@ -28,7 +28,10 @@ of ``w = (2/T)(z − 1)/(z + 1)`` (the w-plane), evaluated on the unit circle ``
 - ``prewarp: w₀``: ``s = (w₀/tan(w₀T/2))·(z − 1)/(z + 1)``, so ``C_d = C(α·w)`` with
   ``α = (w₀T/2)/tan(w₀T/2)`` (the continuous and the discrete controller agree at ``w₀``);
 - a block in ``z`` (``structure: z_gain_zero_pole``, ``z_pi``, or a hand-written block using the
-  reserved name ``z``): already discrete, ``z = (1 + wT/2)/(1 − wT/2)``.
+  reserved name ``z``): already discrete, ``z = (1 + wT/2)/(1 − wT/2)``. A block in ``z`` without
+  tunables is a fixed discrete element: ``V: z/z``, a discrete unit, puts a disturbance added to
+  the controller's output (in discrete time) through the hold, where a path without a
+  controller is otherwise continuous.
 
 The synthetic names of the rewritten expressions (:data:`W`, the held and continuous paths)
 are not identifiers a spec can use; the evaluators (:mod:`qftopt.evaluate.discrete`) give them
@@ -268,20 +271,25 @@ def _controllers(spec, data: Mapping, T: float) -> dict:
             entries[entry.get("name")] = read_discretization(entry["discretization"], f"controller[{i}].discretization", T)
     out = {}
     for name in spec.blocks:
-        reached = _reached(spec, spec.blocks[name])
-        if not reached & set(spec.tunables) and name not in entries:
+        names = reached(spec, spec.blocks[name])
+        if not names & (set(spec.tunables) | {Z}) and name not in entries:
             continue
-        if reached & (set(spec.parameters) | set(spec.measured)):
+        if names & (set(spec.parameters) | set(spec.measured)):
             if name in entries:
                 raise SpecError(f"the controller {name!r} depends on plant parameters "
-                                f"{sorted(reached & set(spec.parameters))}; a discretized controller holds tunables "
+                                f"{sorted(names & set(spec.parameters))}; a discretized controller holds tunables "
                                 "and s only", f"blocks.{name}")
             continue
-        written_in_z = Z in reached
-        if written_in_z and Z in _reached_own(spec, name) and name in entries:
-            raise SpecError(f"the controller {name!r} is written in z: it is discrete already and takes no "
-                            "discretization", f"{_entry_path(data, name)}.discretization")
-        out[name] = Discretization("z") if written_in_z and "s" not in reached else entries.get(name, top)
+        if Z in names:
+            if "s" in names:
+                raise SpecError(f"the controller {name!r} mixes s and z; write a controller in one of them",
+                                f"blocks.{name}")
+            if name in entries:
+                raise SpecError(f"the controller {name!r} is written in z: it is discrete already and takes no "
+                                "discretization", f"{_entry_path(data, name)}.discretization")
+            out[name] = Discretization("z")
+        else:
+            out[name] = entries.get(name, top)
     return out
 
 
@@ -292,7 +300,7 @@ def _entry_path(data: Mapping, name: str) -> str:
     return f"blocks.{name}"
 
 
-def _reached(spec, node) -> set:
+def reached(spec, node) -> set:
     """Every name an expression reaches through its blocks."""
     seen, todo = set(), list(ex.names(node))
     while todo:
@@ -302,10 +310,6 @@ def _reached(spec, node) -> set:
             if n in spec.blocks:
                 todo.extend(ex.names(spec.blocks[n]))
     return seen
-
-
-def _reached_own(spec, name: str) -> set:
-    return ex.names(spec.blocks[name])
 
 
 def _discretized(spec, name: str, controllers: dict, T: float):
@@ -389,8 +393,7 @@ class _Derivation:
             if name in self.controllers or name in spec.tunables:
                 return self.symbol(f"c:{name}", node)
             if name in spec.blocks:
-                reached = _reached(spec, spec.blocks[name])
-                if reached & set(spec.tunables):   # a mixed block: controllers and plant together
+                if reached(spec, spec.blocks[name]) & set(spec.tunables):   # a mixed block: controllers and plant
                     return self.to_sympy(spec.blocks[name], path)
             return self.symbol(f"p:{name}", node)
         if isinstance(node, ex.Neg):

@@ -55,6 +55,8 @@ class Result:
     certification_rounds : list of dict
         With ``certify``: one entry per certification (design, objective, answer, bound,
         counterexample, boxes, seconds).
+    spec : Spec or None
+        The spec solved (:func:`qftopt.solve` sets it): :meth:`export` needs it.
     """
 
     design: dict
@@ -73,6 +75,30 @@ class Result:
     at_box_limits: list = field(default_factory=list)
     certificate: Any = None
     certification_rounds: list = field(default_factory=list)
+    spec: Any = field(default=None, repr=False, compare=False)
+
+    def export(self, format: str = "c", **options):
+        """The design's controllers as they run (:func:`qftopt.export.export`).
+
+        Parameters
+        ----------
+        format : str
+            ``c``, ``python``, ``json`` (text) or ``control`` (name → ``control.TransferFunction(..., dt=T)``).
+        **options
+            ``limits=(u_min, u_max)`` and ``anti_windup`` (``back_calculation`` or ``clamping``);
+            for a continuous spec ``sampling_time`` (and ``method``, ``prewarp``).
+
+        Returns
+        -------
+        str or dict
+        """
+        from qftopt.errors import SpecError
+        from qftopt.export import export
+
+        if self.spec is None:
+            raise SpecError("this result does not hold its spec; export with qftopt.export.export(spec, design, ...)",
+                            "spec")
+        return export(self.spec, self.design, format, **options)
 
     @property
     def verdict_level(self) -> str:
@@ -123,7 +149,22 @@ class Result:
             "nlp": self.nlp,
             "solve_seconds": self.solve_seconds,
             "at_box_limits": self.at_box_limits,
+            **self._sampled_dict(),
         }
+
+    def _sampled_dict(self) -> dict:
+        """For a sampled spec: the sampled loop and the controllers as they run (``qftopt export``
+        reads them); nothing for a continuous one."""
+        if self.spec is None or getattr(self.spec, "sampled", None) is None:
+            return {}
+        from qftopt.export import discrete_controllers
+
+        loop = self.spec.sampled
+        return {"spec": self.spec.file,
+                "sampled_loop": {"sampling_time": loop.sampling_time, "computation_delay": loop.computation_delay,
+                                 "controllers": {n: d.describe() for n, d in loop.controllers.items()}},
+                "discrete_controllers": {n: c.to_dict() for n, c in
+                                         discrete_controllers(self.spec, self.design).items()}}
 
 
 def why_not_verified(report: CheckReport, why: str) -> str:

@@ -74,8 +74,9 @@ def split_delay(delay: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
     """Whole samples ``ℓ`` and the fraction ``τ'`` (s, ``0 ≤ τ' < T``) of delays ``τ = ℓT + τ'``."""
     ratio = np.asarray(delay, dtype=float) / T
     near = np.round(ratio)
-    whole = np.where(np.abs(ratio - near) <= WHOLE_SAMPLE_RTOL * np.maximum(1.0, near), near, np.floor(ratio))
-    frac = np.where(whole == near, 0.0, (ratio - whole) * T)
+    snapped = np.abs(ratio - near) <= WHOLE_SAMPLE_RTOL * np.maximum(1.0, near)
+    whole = np.where(snapped, near, np.floor(ratio))
+    frac = np.where(snapped, 0.0, (ratio - whole) * T)
     return whole.astype(int), np.clip(frac, 0.0, T)
 
 
@@ -214,6 +215,13 @@ def _w_roots(system: tuple, wp: np.ndarray, T: float, origin_zero: np.ndarray, p
     lead, zeros = _numerator(system, wp, T, origin_zero, wp)
     for _ in range(passes - 1):
         lead, zeros = _numerator(system, wp, T, origin_zero, np.concatenate([wp, zeros], axis=1))
+    # G(z → ∞) = D: a strictly proper member (or a delayed one) has its zero at z = ∞, w = 2/T, exactly
+    strict = system[3][:, 0] == 0
+    if strict.any() and zeros.shape[1]:
+        dist = np.abs(np.where(np.isnan(zeros), np.inf, zeros) - 2.0 / T)
+        j = np.argmin(dist, axis=1)
+        rows = np.flatnonzero(strict & (dist[np.arange(len(j)), j] <= 1e-6 * (2.0 / T)))
+        zeros[rows, j[rows]] = 2.0 / T
     return lead, zeros, wp
 
 

@@ -3,8 +3,9 @@
 Each controller block of a sampled spec (:attr:`~qftopt.spec.sampled.SampledLoop.controllers`)
 is, for a design, a rational function of ``w`` (its discretization, :mod:`qftopt.spec.sampled`);
 in ``z`` it is ``C(z) = (b₀ + b₁z⁻¹ + … + bₙz⁻ⁿ)/(1 + a₁z⁻¹ + … + aₙz⁻ⁿ)``: each w-plane root ``r``
-is the z-plane root ``(1 + rT/2)/(1 − rT/2)``, each root the numerator lacks a zero at ``z = −1``,
-and the gain follows from ``w − r = ((2/T) − r)(z − ζ)/(z + 1)``. The difference equation is
+is the z-plane root ``ζ = (1 + rT/2)/(1 − rT/2)`` by ``w − r = ((2/T) − r)(z − ζ)/(z + 1)`` (a zero at
+``w = 2/T`` is ``−(4/T)/(z + 1)``: a delay), and every pole beyond the zeros leaves a zero at
+``z = −1``. The difference equation is
 
     u[k] = b₀e[k] + b₁e[k−1] + … + bₙe[k−n] − a₁u[k−1] − … − aₙu[k−n],
 
@@ -81,34 +82,35 @@ class DiscreteController:
 def z_coefficients(k: float, zeros: np.ndarray, poles: np.ndarray, T: float) -> tuple:
     """``(b, a)`` in powers of ``z⁻¹`` of the proper w-plane function ``k·Π(w − zᵢ)/Π(w − pⱼ)``.
 
+    Each factor is ``(w − r)(z + 1) = (2/T − r)·z − (2/T + r)``, a polynomial in ``z`` computed
+    without dividing by ``1 − rT/2`` (a root near ``w = 2/T``, ``z = ∞``, keeps its digits; one at
+    ``2/T`` is a delay); the numerator takes ``(z + 1)`` for every pole beyond the zeros.
+
     Raises
     ------
     ValueError
-        For a function with more zeros than poles in ``w`` (improper in ``z``), or a pole at
-        ``w = 2/T`` (``z = ∞``).
+        For a function with more zeros than poles in ``w``, or a pole at ``w = 2/T`` (``z = ∞``).
     """
     zeros = np.asarray(zeros, dtype=complex)
     poles = np.asarray(poles, dtype=complex)
     if len(zeros) > len(poles):
         raise ValueError("improper: more zeros than poles")
     two = 2.0 / T
-    if np.any(poles == two):
+
+    def product(roots, extra: int):
+        out = np.array([1.0 + 0j])
+        for r in roots:
+            out = np.polymul(out, [two - r, -(two + r)])
+        for _ in range(extra):
+            out = np.polymul(out, [1.0, 1.0])
+        return out
+
+    num = complex(k) * product(zeros, len(poles) - len(zeros))
+    den = product(poles, 0)
+    if den[0] == 0:
         raise ValueError("a pole at z = ∞ (w = 2/T)")
-    gain = complex(k)
-    z_roots = []
-    for r in zeros:
-        if r == two:      # (w − 2/T) = −(4/T)/(z + 1): no z-plane zero
-            gain *= -2.0 * two
-            continue
-        gain *= two - r
-        z_roots.append((1 + r * T / 2) / (1 - r * T / 2))
-    z_roots += [-1.0] * (len(poles) - len(z_roots))
-    p_roots = []
-    for r in poles:
-        gain /= two - r
-        p_roots.append((1 + r * T / 2) / (1 - r * T / 2))
-    b = (gain * np.poly(np.array(z_roots, dtype=complex))).real if z_roots else np.array([gain.real])
-    a = np.poly(np.array(p_roots, dtype=complex)).real if p_roots else np.array([1.0])
+    b, a = (num / den[0]).real, (den / den[0]).real
+    b = np.concatenate([np.zeros(len(a) - len(b)), b])
     return tuple(float(x) for x in b), tuple(float(x) for x in a)
 
 

@@ -23,6 +23,7 @@ from functools import partial
 import numpy as np
 
 from qftopt.common.verdicts import short_verdict
+from qftopt.errors import SpecError
 from qftopt.spec import members as mem
 from qftopt.views import plot
 from qftopt.views import prefilter as pf
@@ -94,7 +95,10 @@ def analyze_all(spec: Spec, designs: dict, reports: dict | None = None, bounds: 
     (:func:`qftopt.common.workers.fork_map`, ``workers`` of them, default one per core)."""
     from qftopt.common.progress import progress, status
     from qftopt.common.workers import fork_map
+    from qftopt.spec.views import SAMPLED_VIEWS
 
+    if spec.sampled is not None:
+        raise SpecError(SAMPLED_VIEWS, "sampling_time", file=spec.file)
     reports = reports or {}
     items = list(designs.items())
     bar = progress(items, "views", unit="design", quiet=quiet)

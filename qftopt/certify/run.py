@@ -67,8 +67,12 @@ def certification_tolerance(spec, tolerance_db: float | None = None) -> float:
     ------
     SpecError
         Above :data:`MAX_TOLERANCE_DB`, naming ``check.tolerance_db`` (or ``tolerance_db`` for
-        one given here).
+        one given here); for a sampled spec, which the certifier does not cover.
     """
+    if getattr(spec, "sampled", None) is not None:
+        raise SpecError("the certifier does not yet cover sampled loops (sampling_time): its enclosures are of "
+                        "continuous plants, not of their zero-order-hold equivalents; the checker's verdict on the "
+                        "discrete loop (sampled members) is the strongest one given", "sampling_time", file=spec.file)
     tol = spec.check.tolerance_db if tolerance_db is None else float(tolerance_db)
     if tol > MAX_TOLERANCE_DB:
         path = "check.tolerance_db" if tol == spec.check.tolerance_db else "tolerance_db"

@@ -162,8 +162,15 @@ def view_settings(spec, overrides: ViewSettings | None = None) -> ViewSettings:
         raise err.with_file(spec.file) from None
 
 
+SAMPLED_VIEWS = ("the QFT views (Nichols bounds, prefilter fit, step responses) are drawn for continuous loops; "
+                 "a sampled loop (sampling_time) has none yet: its verdict is the checker's, on the discrete loop")
+
+
 def require_loop(spec, settings: ViewSettings) -> None:
-    """Raise unless the settings name the controller and the plant (the Nichols views need both)."""
+    """Raise unless the settings name the controller and the plant (the Nichols views need both),
+    and the loop is continuous (:data:`SAMPLED_VIEWS`)."""
+    if getattr(spec, "sampled", None) is not None:
+        raise SpecError(SAMPLED_VIEWS, "sampling_time", file=spec.file)
     if settings.controller is None or "plant" not in settings.nodes:
         raise SpecError("the QFT bounds and the Nichols chart need the controller block and the plant it drives: "
                         "give views.controller and views.plant, or loop: {C: ..., P: ...}", "views.controller",

@@ -23,13 +23,28 @@ import numpy as np
 from qftopt.evaluate.hold import unwarp
 from qftopt.evaluate.response import frequency_response, transfer_functions
 from qftopt.spec.members import Family
-from qftopt.verify.stability import AXIS_RTOL, StabilityResult, _phase_change, _wrapped_steps
+from dataclasses import dataclass
+
+from qftopt.verify.stability import AXIS_RTOL, StabilityResult, _phase_change
 
 SWEEP_PPD = 20
 """Points per decade of the discrete Nyquist sweep (steps of π/4 or more are subdivided)."""
 
 TOP_GAP = 1e-9
 """The sweep ends at ``(1 − TOP_GAP)·π/T``; ``z = −1`` itself closes it."""
+
+
+@dataclass
+class SampledStability(StabilityResult):
+    """:class:`~qftopt.verify.stability.StabilityResult` of a sampled loop.
+
+    Attributes
+    ----------
+    max_pole_radius : float
+        The largest closed-loop ``|z|`` over every member (``< 1``: stable).
+    """
+
+    max_pole_radius: float = 0.0
 
 
 def forms(spec, family: Family, design: dict, nodes: dict | None = None) -> dict:
@@ -46,7 +61,7 @@ def z_radius(poles_w: np.ndarray, T: float) -> np.ndarray:
         return np.abs((1.0 + poles_w * (T / 2.0)) / (1.0 - poles_w * (T / 2.0)))
 
 
-def check_stability(spec, family: Family, design: dict, describe, tfs: dict | None = None) -> StabilityResult:
+def check_stability(spec, family: Family, design: dict, describe, tfs: dict | None = None) -> SampledStability:
     """Closed-loop stability of every member of a sampled loop (the discrete poles, cross-checked).
 
     Parameters
@@ -59,8 +74,8 @@ def check_stability(spec, family: Family, design: dict, describe, tfs: dict | No
     n = len(family)
     T = spec.sampled.sampling_time
     tfs = forms(spec, family, design) if tfs is None else tfs
-    result = StabilityResult(stable=True, functions=list(tfs), members_checked=n,
-                             method="discrete poles (|z| < 1)")
+    result = SampledStability(stable=True, functions=list(tfs), members_checked=n,
+                              method="discrete poles (|z| < 1)")
     bad = np.zeros(n, dtype=bool)
     radius = np.full(n, 0.0)
     for name, tf in tfs.items():

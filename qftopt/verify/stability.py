@@ -87,8 +87,6 @@ class StabilityResult:
         Of ``unstable_count``, the members whose stability the criterion cannot decide (for
         measured data: the data end before the loop rolls off, or are too sparse), listed
         first in ``unstable_members`` with ``undecided`` saying why and what to measure.
-    max_pole_radius : float or None
-        A sampled loop's largest closed-loop ``|z|`` over all members (:mod:`qftopt.verify.sampled`).
     """
 
     stable: bool
@@ -102,7 +100,6 @@ class StabilityResult:
     nyquist_skipped: int = 0
     method: str = "poles"
     undecided_count: int = 0
-    max_pole_radius: float | None = None
 
 
 def _on_axis(roots: np.ndarray) -> np.ndarray:

@@ -54,33 +54,61 @@ def response(spec, name: str, values: Mapping, s: np.ndarray) -> np.ndarray:
     omega = np.imag(np.asarray(s))
     if name == W:
         return 1j * warp(omega, T)
-    if name in loop.held:
+    if name in loop.held and name not in loop.measured:
         forms = held_forms(spec, name, values)
         nu = 1j * warp(omega, T)
         if nu.ndim == 2 and nu.shape[0] > 1:
             return _per_member(forms, nu)
         return forms(np.ravel(nu))
-    from qftopt.evaluate.response import _leaf_factory
+    from qftopt.evaluate.response import _leaf_factory, _measured_response
     from qftopt.expressions import expr as ex
 
-    leaf = _leaf_factory(spec, values, {}, s, ex.NUMPY, {})
+    leaf = _leaf_factory(spec, values, {}, s, ex.NUMPY, {},
+                         measured=lambda block: _measured_response(spec, block, values, s))
+    node = loop.continuous[name] if name in loop.continuous else loop.held[name]
     with np.errstate(all="ignore"):
-        return ex.evaluate(loop.continuous[name], ex.NUMPY, leaf)
+        value = ex.evaluate(node, ex.NUMPY, leaf)
+    if name in loop.held:   # measured: the data, the hold applied to continuous data, the computation delay
+        if not loop.measured[name]:
+            value = value * hold_response(omega, T)
+        value = value * np.exp(-1j * omega * T * loop.computation_delay)
+    return value
 
 
-def form(spec, name: str, family) -> Zpk:
+def hold_response(omega, T: float) -> np.ndarray:
+    """The zero-order hold's frequency response per sample, ``(1 − e^{−jωT})/(jωT)``
+    (``e^{−jωT/2}·sinc(ωT/2)``): continuous data through the hold, the aliases above π/T left out."""
+    x = np.asarray(omega, dtype=float) * T
+    return np.exp(-0.5j * x) * np.sinc(x / (2 * np.pi))
+
+
+def form(spec, name: str, family, measured_as_one: bool = False) -> Zpk:
     """The w-plane form of a synthetic name for the members of ``family``.
+
+    With ``measured_as_one``, a held path through measured data is its rational part: ``z^{−d}``
+    of the computation delay over ``w^k``, ``k`` the declared poles at the origin (``z = 1``).
 
     Raises
     ------
     NotRational
-        For a continuous path (a function of ``jω``, not of ``w``).
+        For a continuous path (a function of ``jω``, not of ``w``), or measured data.
     """
+    loop = spec.sampled
+    n = len(family)
     if name == W:
-        return s_variable(len(family))
-    if name in spec.sampled.held:
+        return s_variable(n)
+    if name in loop.held and name not in loop.measured:
         return held_forms(spec, name, family.values)
-    raise NotRational(f"the continuous path {spec.sampled.continuous[name]!r} has no w-plane form")
+    if name in loop.held and measured_as_one:
+        from qftopt.evaluate.hold import delay_factor
+        from qftopt.expressions.zpk import ZpkOps
+        from qftopt.spec.sampled import reached
+
+        k = sum(spec.measured[b].origin_poles for b in reached(spec, loop.held[name]) & set(spec.measured))
+        ops = ZpkOps(n)
+        return ops.mul(ops.power(s_variable(n), -k), delay_factor(n, np.full(n, loop.computation_delay), loop.sampling_time))
+    what = "continuous path" if name in loop.continuous else "measured path"
+    raise NotRational(f"the {what} {name} has no w-plane form")
 
 
 def held_forms(spec, name: str, values: Mapping) -> Zpk:

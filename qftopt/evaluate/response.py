@@ -298,7 +298,7 @@ def transfer_functions(spec: Spec, family: Family, design: Mapping[str, float],
         from qftopt.evaluate import discrete
 
         if plane == "w":
-            return discrete.form(spec, name, family)
+            return discrete.form(spec, name, family, measured_as_one)
         raise NotRational(f"{name} belongs to the sampled loop: it has a w-plane form only")
 
     leaf = _leaf_factory(spec, family.values, design, s_variable(n), ops, cache, subtrees, keep, measured,

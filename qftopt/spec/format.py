@@ -37,7 +37,7 @@ MEASURED_KEY = "measured:member"
 """The family's value column holding each member's index into :attr:`Spec.measured_labels`
 (not a valid name, so it never meets one)."""
 
-MEASURED_BLOCK_KEYS = ("frd", "rhp_poles", "origin_poles")
+MEASURED_BLOCK_KEYS = ("frd", "rhp_poles", "origin_poles", "sampled")
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,10 @@ class MeasuredBlock:
     origin_poles : int
         Its poles at the origin (declared: an integrating plant measured as it is), the same
         as writing the measured block without them times ``1/s**origin_poles``.
+    sampled : bool or None
+        In a sampled spec: ``True`` when the data are the sampled plant's response (hold and
+        sampler included), ``False`` when they are the continuous response (the hold is
+        applied, :mod:`qftopt.evaluate.discrete`); ``None`` in a continuous spec.
     """
 
     name: str
@@ -63,6 +67,7 @@ class MeasuredBlock:
     rhp_poles: int
     file: str
     origin_poles: int = 0
+    sampled: bool | None = None
 
     @functools.cached_property
     def table(self) -> tuple:
@@ -483,8 +488,15 @@ class Spec:
         return _measured_omega(self.measured)
 
     def measured_in(self, node) -> list:
-        """The measured blocks an expression reaches (through its blocks), sorted."""
-        return sorted(set(self.measured) & _transitive_names(node, self.blocks))
+        """The measured blocks an expression reaches (through its blocks and, in a sampled
+        spec, its held and continuous paths), sorted."""
+        names = _transitive_names(node, self.blocks)
+        if self.sampled is not None:
+            for name in names & self.sampled.leaves:
+                path = self.sampled.held.get(name, self.sampled.continuous.get(name))
+                if path is not None:
+                    names |= _transitive_names(path, self.blocks)
+        return sorted(set(self.measured) & names)
 
     @property
     def delayed(self) -> bool:
@@ -743,6 +755,7 @@ def _build(data: Mapping, file: str) -> Spec:
 
     check_proper(spec)
     spec.views = view_settings(spec)
+    sampled.check_measured(spec, bool(discrete))
     if discrete:  # the sampled loop: derived once, the expressions rewritten (qftopt/spec/sampled.py)
         spec = sampled.apply(spec, data)
     return spec
@@ -933,9 +946,13 @@ def _measured_blocks(data: Any, parameters: dict, tunables: dict, file: str) -> 
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 8:
                 raise SpecError(f"expected a whole number of {what} from 0 to 8, got {v!r}", f"{path}.{key}")
             counts[key] = v
+        held = value.get("sampled")
+        if held is not None and not isinstance(held, bool):
+            raise SpecError(f"expected true (the sampled plant's response) or false (the continuous one), got "
+                            f"{_typename(held)}", f"{path}.sampled")
         csv_file = os.path.join(base, value["frd"])
         frd = read_frd(csv_file, f"{path}.frd")
-        out[name] = MeasuredBlock(name, frd, counts["rhp_poles"], csv_file, counts["origin_poles"])
+        out[name] = MeasuredBlock(name, frd, counts["rhp_poles"], csv_file, counts["origin_poles"], held)
         notes.extend(f"{path}: {note}" for note in frd.notes)
     if not out:
         return {}, (), []

@@ -117,6 +117,10 @@ class SampledLoop:
         By ``expr_name``: a rational function of ``w`` whose poles are that expression's
         closed-loop poles (the expression itself when it has no continuous path, else
         ``1/(1 + Σ c^β·D_β)``).
+    measured : dict
+        Held path name → whether its measured data are the sampled response (``True``: hold
+        and sampler included) or the continuous one (``False``: the hold is applied), for the
+        held paths through a measured block.
     cache : dict
         Numeric forms of the held paths per member (:mod:`qftopt.evaluate.discrete`).
     """
@@ -129,6 +133,7 @@ class SampledLoop:
     continuous: dict
     exprs: dict
     characteristic: dict
+    measured: dict = field(default_factory=dict)
     cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -238,12 +243,59 @@ def apply(spec, data: Mapping):
     if "L" in spec.loop:
         derivation.rewrite("loop.L", spec.loop["L"], "loop.L")
     spec.sampled = SampledLoop(T, delay, controllers, controller_w, derivation.held, derivation.continuous,
-                               derivation.exprs, derivation.characteristic)
+                               derivation.exprs, derivation.characteristic,
+                               _measured_paths(spec, derivation.held, derivation.continuous))
     spec.specs = [replace(item, expr=derivation.exprs[item.expr_name]) if item.expr is not None else item
                   for item in spec.specs]
     if "L" in spec.loop:
         spec.loop = {**spec.loop, "L": derivation.exprs["loop.L"]}
     return spec
+
+
+def check_measured(spec, sampled_spec: bool) -> None:
+    """A measured block says ``sampled: true|false`` exactly when the spec is sampled.
+
+    Raises
+    ------
+    SpecError
+        ``blocks.<name>.sampled`` missing in a sampled spec, or given in a continuous one.
+    """
+    for name, block in spec.measured.items():
+        if sampled_spec and block.sampled is None:
+            raise SpecError("say whether the data are the sampled plant's response, hold and sampler included "
+                            "(sampled: true), or its continuous response, to which the hold is applied "
+                            "(sampled: false)", f"blocks.{name}.sampled")
+        if not sampled_spec and block.sampled is not None:
+            raise SpecError("sampled: says how measured data are sampled; it needs sampling_time",
+                            f"blocks.{name}.sampled")
+
+
+def _measured_paths(spec, held: dict, continuous: dict) -> dict:
+    """Held path → its data's ``sampled`` flag, for the paths through measured blocks (checked:
+    sampled data are a whole path, up to constant factors; they never stand in a continuous path)."""
+    out = {}
+    for name, node in held.items():
+        blocks = sorted(reached(spec, node) & set(spec.measured))
+        if not blocks:
+            continue
+        flags = {spec.measured[b].sampled for b in blocks}
+        if flags == {True}:
+            rest = reached(spec, node) - set(blocks)
+            dynamic = "s" in rest or any("s" in reached(spec, spec.blocks[b]) for b in rest if b in spec.blocks)
+            if len(blocks) > 1 or dynamic:
+                raise SpecError(f"the sampled data of {', '.join(blocks)} are the response of a whole path from "
+                                f"the hold to a sampler, but the path {ex.to_text(node)} has more dynamics; measure "
+                                "that path, or give the continuous response (sampled: false)",
+                                f"blocks.{blocks[0]}.sampled")
+        elif len(flags) > 1:
+            raise SpecError(f"the path {ex.to_text(node)} holds sampled and continuous data", f"blocks.{blocks[0]}.sampled")
+        out[name] = flags == {True}
+    for node in continuous.values():
+        for b in sorted(reached(spec, node) & set(spec.measured)):
+            if spec.measured[b].sampled:
+                raise SpecError(f"{b} is measured as a sampled response, but it stands in a path that no "
+                                "controller drives (continuous at s = jω)", f"blocks.{b}.sampled")
+    return out
 
 
 def _check_ranges(spec, T: float) -> None:

@@ -233,7 +233,8 @@ class NyquistModel:
         """The count read between grid frequencies; the members the grid cannot decide (measured:
         the loop not rolled off at the top; delayed: that, or a phase step of π/4 or more)."""
         node = self.spec.loop["L"]
-        tf = transfer_functions(self.spec, family, design, {"L": node}, measured_as_one=measured)["L"]
+        tf = transfer_functions(self.spec, family, design, {"L": node}, measured_as_one=measured,
+                                plane="s" if self.spec.sampled is None else "w")["L"]
         f = 1.0 + self.loop.response(family, design, omega)
         zeros, poles = tf.zeros, tf.poles
         k = np.maximum((poles == 0).sum(axis=1) - (zeros == 0).sum(axis=1), 0)

@@ -52,7 +52,7 @@ def forms(spec, family: Family, design: dict, nodes: dict | None = None) -> dict
     nodes = spec.sampled.characteristic if nodes is None else nodes
     names = {item.expr_name for item in spec.specs if item.expr is not None}
     chosen = {k: v for k, v in nodes.items() if k in names}
-    return transfer_functions(spec, family, design, chosen, plane="w")
+    return transfer_functions(spec, family, design, chosen, plane="w", rational_only=False)  # measured: None
 
 
 def z_radius(poles_w: np.ndarray, T: float) -> np.ndarray:
@@ -73,6 +73,8 @@ def check_stability(spec, family: Family, design: dict, describe, tfs: dict | No
     """
     n = len(family)
     T = spec.sampled.sampling_time
+    if spec.measured:
+        return _measured(spec, family, design, describe)
     tfs = forms(spec, family, design) if tfs is None else tfs
     result = SampledStability(stable=True, functions=list(tfs), members_checked=n,
                               method="discrete poles (|z| < 1)")
@@ -102,6 +104,25 @@ def check_stability(spec, family: Family, design: dict, describe, tfs: dict | No
                                              "unstable_by_poles": bool(bad[i]), "unstable_by_count": bool(counted[i])})
     else:
         result.nyquist_skipped = n
+    result.unstable_count = int(bad.sum())
+    result.stable = not bad.any()
+    return result
+
+
+def _measured(spec, family: Family, design: dict, describe) -> SampledStability:
+    """A loop through measured data: the discrete Nyquist count on the measured frequencies
+    (:func:`qftopt.verify.stability._nyquist_measured`, the rational part in ``w``: the poles of
+    ``L`` outside the unit circle are its right-half-plane poles in ``w``)."""
+    from qftopt.errors import SpecError
+    from qftopt.verify.stability import _nyquist_measured
+
+    if "L" not in spec.loop:
+        raise SpecError("a sampled loop through measured data has no pole list: give loop.L, whose discrete Nyquist "
+                        "count decides stability", "loop", file=spec.file)
+    n = len(family)
+    result = SampledStability(stable=True, functions=["1 + L"], members_checked=n,
+                              method="nyquist", max_pole_radius=float("nan"))
+    bad = _nyquist_measured(spec, family, design, describe, result, spec.measured_in(spec.loop["L"]))
     result.unstable_count = int(bad.sum())
     result.stable = not bad.any()
     return result
@@ -144,13 +165,16 @@ def nyquist_unstable(spec, family: Family, design: dict, result: StabilityResult
 
 
 def margins(spec, family: Family, design: dict, describe):
-    """Worst gain and phase margins of the sampled ``L`` (frequencies in rad/s, below π/T)."""
+    """Worst gain and phase margins of the sampled ``L`` (frequencies in rad/s, below π/T);
+    ``None`` for a loop through measured data."""
     from dataclasses import replace
 
     from qftopt.verify.margins import loop_margins
 
     T = spec.sampled.sampling_time
-    tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]}, plane="w")["L"]
+    tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]}, plane="w", rational_only=False)["L"]
+    if tf is None:
+        return None   # measured data: no margins from an exact form
     out = loop_margins(tf, spec.loop_text["L"], describe)
     back = {key: (None if getattr(out, key) is None else float(unwarp(getattr(out, key), T)))
             for key in ("gain_margin_omega", "phase_margin_omega")}

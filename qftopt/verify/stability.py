@@ -290,7 +290,8 @@ def _nyquist_measured(spec, family: Family, design: dict, describe, result: Stab
     highest measured frequency (above it the data says nothing; the loop is taken to stay
     small). Below the lowest measured frequency the phase is taken as settled.
     """
-    tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]}, measured_as_one=True)["L"]
+    tf = transfer_functions(spec, family, design, {"L": spec.loop["L"]}, measured_as_one=True,
+                            plane="s" if spec.sampled is None else "w")["L"]   # a sampled loop's count is in w
     omega = spec.measured_omega()
     f = 1.0 + frequency_response(spec, family, design, {"L": spec.loop["L"]}, omega)["L"]
     zeros, poles = tf.zeros, tf.poles

@@ -99,7 +99,7 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if st.stable:
         largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"
                    if np.isfinite(st.max_real_pole) else "no finite pole list")
-        if getattr(st, "max_pole_radius", None) is not None:
+        if np.isfinite(getattr(st, "max_pole_radius", None) or np.nan):
             largest = f"largest closed-loop |z| {st.max_pole_radius:.6g}, w-plane real part {st.max_real_pole:.4g} 1/s"
         lines.append(f"  stability: all {st.members_checked} members stable ({largest}); decided by {decided}")
     elif getattr(st, "undecided_count", 0):

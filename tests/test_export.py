@@ -20,7 +20,7 @@ import pytest
 import qftopt
 from qftopt.evaluate.response import transfer_functions
 from qftopt.export import discrete_controllers, export
-from qftopt.export.controllers import z_coefficients
+from qftopt.evaluate.hold import z_coefficients
 from qftopt.spec import members as mem
 
 T = 0.002

@@ -131,7 +131,7 @@ def test_fractional_delay_is_the_modified_z_transform(tau):
     T = 0.01
     wf = form(1.0, [], [-1.0, -3.0], T, delay=tau)
     k, zeros, poles = wf.member(0)
-    from qftopt.export.controllers import z_coefficients
+    from qftopt.evaluate.hold import z_coefficients
 
     b, a = z_coefficients(k, zeros, poles, T)
     rng = np.random.default_rng(3)

@@ -119,24 +119,27 @@ def held_forms(spec, name: str, values: Mapping) -> Zpk:
 
 
 def _held_forms(spec, name: str, values: Mapping) -> Zpk:
-    store = spec.sampled.cache.get(name)
+    store = spec.sampled.cache.get("members")
     if store is None:
-        store = spec.sampled.cache[name] = _Store()
+        store = spec.sampled.cache["members"] = _Store([n for n in spec.sampled.held if n not in spec.sampled.measured])
     cols = [np.asarray(values[k], dtype=float).reshape(-1) for k in sorted(values, key=str)]
     table = np.ascontiguousarray(np.stack(cols, axis=1) if cols else np.zeros((1, 0)))
     whole = table.tobytes() + bytes(str(table.shape), "ascii")
     hit = store.recent.get(whole)
-    if hit is not None:
-        return hit
-    out = _lookup(spec, name, values, store, table)
-    if len(store.recent) >= RECENT:
-        store.recent.pop(next(iter(store.recent)))
-    store.recent[whole] = out
-    return out
+    if hit is None:
+        hit = (_lookup(spec, values, store, table), {})
+        if len(store.recent) >= RECENT:
+            store.recent.pop(next(iter(store.recent)))
+        store.recent[whole] = hit
+    rows, taken = hit
+    if name not in taken:   # kept: its root layouts serve the next evaluations of these members
+        taken[name] = store.take(name, rows)
+    return taken[name]
 
 
-def _lookup(spec, name: str, values: Mapping, store: "_Store", table: np.ndarray) -> Zpk:
-    """The forms of the members of ``table`` (rows of their values), computing the new ones."""
+def _lookup(spec, values: Mapping, store: "_Store", table: np.ndarray) -> np.ndarray:
+    """The store's positions of the members of ``table`` (rows of their values), the new ones
+    computed (every held path at once: their blocks are evaluated once)."""
     keys = table.view(np.dtype((np.void, table.dtype.itemsize * table.shape[1]))).ravel() if table.shape[1] \
         else np.zeros(len(table), dtype="V1")
     index = store.index
@@ -147,64 +150,77 @@ def _lookup(spec, name: str, values: Mapping, store: "_Store", table: np.ndarray
         firsts = missing[np.sort(first)]
         if store.count + len(firsts) > CACHE_MEMBERS:
             store.clear()
-        computed = _compute(spec, name, {k: np.asarray(values[k], dtype=float).reshape(-1)[firsts] for k in values})
+        computed = _compute(spec, store.paths, {k: np.asarray(values[k], dtype=float).reshape(-1)[firsts] for k in values})
         start = store.add(computed)
         for j, i in enumerate(firsts):
             index[keys[i].tobytes()] = start + j
         rows = np.fromiter((index[key.tobytes()] for key in keys), dtype=np.int64, count=len(keys))
-    return store.take(rows)
+    return rows
 
 
 class _Store:
-    """Held-path forms of the members seen so far, stacked (``nan``-padded roots)."""
+    """The held paths' forms of the members seen so far, stacked per path (``nan``-padded roots).
 
-    def __init__(self):
+    Parameters
+    ----------
+    paths : list of str
+        The held paths (those through measured data have no form).
+    """
+
+    def __init__(self, paths: list):
+        self.paths = list(paths)
         self.clear()
 
     def clear(self) -> None:
         """Forget every member."""
         self.recent: dict = {}
         self.index: dict = {}
-        self.parts: list = []
+        self.parts: dict = {name: [] for name in self.paths}
         self.count = 0
-        self._joined = None
+        self._joined: dict = {}
 
-    def add(self, forms: Zpk) -> int:
-        """Keep ``forms``; the position of its first member."""
+    def add(self, forms: dict) -> int:
+        """Keep ``forms`` (path → Zpk of the same members); the position of their first member."""
         start = self.count
-        self.parts.append(forms)
-        self.count += len(forms)
-        self._joined = None
+        for name, f in forms.items():
+            self.parts[name].append(f)
+        self.count += len(next(iter(forms.values())))
+        self._joined = {}
         return start
 
-    def take(self, rows: np.ndarray) -> Zpk:
-        """The forms at positions ``rows``."""
-        if self._joined is None:
+    def take(self, name: str, rows: np.ndarray) -> Zpk:
+        """Path ``name``'s forms at positions ``rows``."""
+        if name not in self._joined:
             from qftopt.expressions.zpk import concat
 
-            self._joined = concat(self.parts) if len(self.parts) > 1 else self.parts[0]
-            self.parts = [self._joined]
-        return self._joined.take(rows)
+            parts = self.parts[name]
+            self._joined[name] = concat(parts) if len(parts) > 1 else parts[0]
+            self.parts[name] = [self._joined[name]]
+        return self._joined[name].take(rows)
 
 
-def _compute(spec, name: str, values: dict) -> Zpk:
-    """Held path forms for members given by their values (no cache)."""
+def _compute(spec, names: list, values: dict) -> dict:
+    """The forms of held paths ``names`` for members given by their values (no cache)."""
     from qftopt.evaluate.response import transfer_functions
     from qftopt.spec.members import Family
 
     n = len(next(iter(values.values()))) if values else 1
     family = Family(values, np.full(n, "", dtype=object), np.full(n, "", dtype=object))
     loop = spec.sampled
-    node = loop.held[name]
+    nodes = {name: loop.held[name] for name in names}
     try:
-        tf = transfer_functions(spec, family, {}, {name: node})[name]
+        tfs = transfer_functions(spec, family, {}, nodes)
     except NotRational:
-        raise SpecError(f"the plant path {_text(node)} has no zero/pole/gain form (a sum of differently delayed "
-                        "terms): no hold equivalent", "sampling_time", file=spec.file) from None
-    try:
-        return zoh_forms(tf, loop.sampling_time, loop.computation_delay)
-    except ValueError as exc:
-        raise SpecError(f"the plant path {_text(node)}: {exc}", "sampling_time", file=spec.file) from None
+        raise SpecError(f"a plant path ({', '.join(_text(v) for v in nodes.values())}) has no zero/pole/gain form "
+                        "(a sum of differently delayed terms): no hold equivalent", "sampling_time",
+                        file=spec.file) from None
+    out = {}
+    for name, tf in tfs.items():
+        try:
+            out[name] = zoh_forms(tf, loop.sampling_time, loop.computation_delay)
+        except ValueError as exc:
+            raise SpecError(f"the plant path {_text(nodes[name])}: {exc}", "sampling_time", file=spec.file) from None
+    return out
 
 
 def _text(node) -> str:

@@ -265,3 +265,38 @@ def _numerator(system: tuple, wp: np.ndarray, T: float, origin_zero: np.ndarray,
     scaled[origin_zero, 0] = 0.0                                  # G(1) = P(0) = 0 exactly
     coeffs = (scaled / rho[:, None] ** j[None, :]).real          # ascending powers of w
     return roots_batched(coeffs[:, ::-1])
+
+
+def z_coefficients(k: float, zeros: np.ndarray, poles: np.ndarray, T: float) -> tuple:
+    """``(b, a)`` in powers of ``z⁻¹`` of the proper w-plane function ``k·Π(w − zᵢ)/Π(w − pⱼ)``.
+
+    Each factor is ``(w − r)(z + 1) = (2/T − r)·z − (2/T + r)``, a polynomial in ``z`` computed
+    without dividing by ``1 − rT/2`` (a root near ``w = 2/T``, ``z = ∞``, keeps its digits; one at
+    ``2/T`` is a delay); the numerator takes ``(z + 1)`` for every pole beyond the zeros.
+
+    Raises
+    ------
+    ValueError
+        For a function with more zeros than poles in ``w``, or a pole at ``w = 2/T`` (``z = ∞``).
+    """
+    zeros = np.asarray(zeros, dtype=complex)
+    poles = np.asarray(poles, dtype=complex)
+    if len(zeros) > len(poles):
+        raise ValueError("improper: more zeros than poles")
+    two = 2.0 / T
+
+    def product(roots, extra: int):
+        out = np.array([1.0 + 0j])
+        for r in roots:
+            out = np.polymul(out, [two - r, -(two + r)])
+        for _ in range(extra):
+            out = np.polymul(out, [1.0, 1.0])
+        return out
+
+    num = complex(k) * product(zeros, len(poles) - len(zeros))
+    den = product(poles, 0)
+    if den[0] == 0:
+        raise ValueError("a pole at z = ∞ (w = 2/T)")
+    b, a = (num / den[0]).real, (den / den[0]).real
+    b = np.concatenate([np.zeros(len(a) - len(b)), b])
+    return tuple(float(x) for x in b), tuple(float(x) for x in a)

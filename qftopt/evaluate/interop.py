@@ -88,7 +88,9 @@ def closed_loops(spec: Any, design: Mapping[str, float], expr: str = "T", member
     Returns
     -------
     list of (dict, control.TransferFunction)
-        Each member (scenario and uncertain parameters) with its exact transfer function.
+        Each member (scenario and uncertain parameters) with its exact transfer function; for a
+        sampled spec the discrete one, ``control.TransferFunction(..., dt=T)``, of the sampled
+        loop (:mod:`qftopt.spec.sampled`).
     """
     spec = load_spec(spec)
     design = spec.validate_design(design)
@@ -100,6 +102,8 @@ def closed_loops(spec: Any, design: Mapping[str, float], expr: str = "T", member
     if unknown:
         raise SpecError(f"unknown name(s) {sorted(unknown)}", "expr")
     family = _family(spec, members)
+    if spec.sampled is not None:
+        return _sampled_loops(spec, design, node, expr, family)
     delayed = ex.has_delay(node, spec.blocks)
     if pade_order is not None and (isinstance(pade_order, bool) or int(pade_order) != pade_order or
                                    not 1 <= pade_order <= 20):
@@ -107,6 +111,26 @@ def closed_loops(spec: Any, design: Mapping[str, float], expr: str = "T", member
     order = (pade_order or STEP_PADE_ORDER) if delayed else None
     tf = transfer_functions(spec, family, design, {"f": node}, pade_order=order)["f"]
     return [(family.member(i, spec.uncertain), _to_control(tf, i)) for i in range(len(family))]
+
+
+def _sampled_loops(spec, design: dict, node, text: str, family: Family) -> list:
+    """A sampled spec's expression per member as ``control.TransferFunction(..., dt=T)``."""
+    import control
+
+    from qftopt.evaluate.hold import z_coefficients
+    from qftopt.spec.sampled import derive
+
+    expr, characteristic = derive(spec, node, "expr")
+    if characteristic is not expr:
+        raise SpecError(f"{text} has a path that no controller drives (a disturbance entering the plant in "
+                        "continuous time): its sampled response is no discrete transfer function", "expr")
+    T = spec.sampled.sampling_time
+    tf = transfer_functions(spec, family, design, {"f": expr}, plane="w")["f"]
+    out = []
+    for i in range(len(family)):
+        b, a = z_coefficients(*tf.member(i), T)
+        out.append((family.member(i, spec.uncertain), control.TransferFunction(list(b), list(a), T)))
+    return out
 
 
 def controller_tf(spec: Any, design: Mapping[str, float], block: str = "Gc", member: Any = "nominal"):
@@ -121,7 +145,8 @@ def controller_tf(spec: Any, design: Mapping[str, float], block: str = "Gc", mem
         The block name.
     member : "nominal" or mapping
         The member whose parameter values are used if the block depends on plant parameters
-        (a controller normally does not).
+        (a controller normally does not). In a sampled spec a controller is the discrete one
+        that runs (``dt = T``).
     """
     spec = load_spec(spec)
     if block not in spec.blocks:

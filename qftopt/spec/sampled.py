@@ -252,6 +252,31 @@ def apply(spec, data: Mapping):
     return spec
 
 
+def derive(spec, node, path: str = "expr"):
+    """The rewritten form of another expression of a sampled spec (its closed-loop poles' form),
+    its new held and continuous paths added to :attr:`Spec.sampled`.
+
+    Returns
+    -------
+    (expression, characteristic)
+        As :attr:`SampledLoop.exprs` and :attr:`SampledLoop.characteristic` hold them.
+    """
+    loop = spec.sampled
+    derivation = _Derivation(spec, loop.controllers, loop.controller_w)
+    derivation.held, derivation.continuous = dict(loop.held), dict(loop.continuous)
+    derivation._held_text = {ex.to_text(v): k for k, v in loop.held.items()}
+    derivation._continuous_text = {ex.to_text(v): k for k, v in loop.continuous.items()}
+    key = f"derived:{len(loop.exprs)}"
+    derivation.rewrite(key, node, path)
+    new = set(derivation.held) - set(loop.held)
+    loop.held.update(derivation.held)
+    loop.continuous.update(derivation.continuous)
+    loop.measured.update({k: v for k, v in _measured_paths(spec, derivation.held, {}).items() if k in new})
+    if new:
+        loop.cache.clear()   # the stores hold every held path of a member at once
+    return derivation.exprs[key], derivation.characteristic[key]
+
+
 def check_measured(spec, sampled_spec: bool) -> None:
     """A measured block says ``sampled: true|false`` exactly when the spec is sampled.
 
@@ -476,7 +501,9 @@ class _Derivation:
             part = sp.cancel(coeff / d0)
             if part == 0:
                 continue
-            if not any(monomial):
+            if not any(monomial) and all(x.name[2:] in self.spec.parameters for x in part.free_symbols):
+                continuous = ex.parse(self.printed(part, path), path)   # a constant: no path to sample
+            elif not any(monomial):
                 continuous = ex.Name(self.path(part, self._continuous_text, self.continuous, CONTINUOUS, path))
             else:
                 top.append(self.term(gens, monomial, part, path))
@@ -488,7 +515,8 @@ class _Derivation:
         denominator = _sum([ex.Num(1.0)] + bottom)
         self.exprs[key] = ex.Bin("/", numerator, denominator) if bottom else numerator
         closed = ex.Bin("/", ex.Num(1.0), denominator)
-        self.characteristic[key] = self.exprs[key] if continuous is None else closed
+        through = isinstance(continuous, ex.Name) and continuous.id in self.continuous
+        self.characteristic[key] = closed if through else self.exprs[key]
 
     def term(self, gens, monomial, part, path: str):
         """``c^α·(held path)``: the controllers in ``w`` times the hold, path and sampler."""

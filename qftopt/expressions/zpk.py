@@ -414,11 +414,14 @@ def magnitude_db(tf: Zpk, omega: np.ndarray) -> np.ndarray:
     return out
 
 
-def magnitude_extremes(tf: Zpk, omega: np.ndarray) -> tuple:
+def magnitude_extremes(tf: Zpk, omega: np.ndarray, visit=None) -> tuple:
     """Per frequency, the largest and smallest ``20·log10|f(jω)|`` over members, and which.
 
     The same values as :func:`magnitude_db` reduced block by block, without the full
     ``(n, len(omega))`` array. Ties go to the lowest member index (as ``numpy.argmax``).
+    ``visit(rows, block, block_max, block_min)``, when given, sees each finite block of member
+    rows with its per-frequency largest and smallest values (the block is a reused buffer: read
+    it, do not keep it).
 
     Returns
     -------
@@ -437,12 +440,14 @@ def magnitude_extremes(tf: Zpk, omega: np.ndarray) -> tuple:
             return fmax, imax, fmin, imin, False
         j = block.argmax(axis=0)
         v, r = block[j, cols], rows[j]
+        jj = block.argmin(axis=0)
+        vv, rr = block[jj, cols], rows[jj]
+        if visit is not None:
+            visit(rows, block, v, vv)
         up = (v > fmax) | ((v == fmax) & (r < imax))
         fmax, imax = np.where(up, v, fmax), np.where(up, r, imax)
-        j = block.argmin(axis=0)
-        v, r = block[j, cols], rows[j]
-        down = (v < fmin) | ((v == fmin) & (r < imin))
-        fmin, imin = np.where(down, v, fmin), np.where(down, r, imin)
+        down = (vv < fmin) | ((vv == fmin) & (rr < imin))
+        fmin, imin = np.where(down, vv, fmin), np.where(down, rr, imin)
     return fmax, imax, fmin, imin, True
 
 

@@ -41,6 +41,7 @@ from qftopt.verify.instability import InstabilitySearch, search_instability
 from qftopt.verify.stability import StabilityResult, check_stability
 from qftopt.common.threads import single_blas_thread
 from qftopt.verify.margins import MarginResult, loop_margins
+from qftopt.verify.peaks import MemberPeaks, row_magnitude_db
 
 CRITICAL_POINTS = 4
 """Local worst points refined and reported per spec."""
@@ -289,9 +290,12 @@ class _Extremes:
         self.imin = self.imin + offset
 
     @classmethod
-    def of_zpk(cls, tf: Zpk, omega: np.ndarray, offset: int = 0) -> "_Extremes | None":
-        """The extremes of exact forms, reduced block by block; ``None`` if not finite somewhere."""
-        fmax, imax, fmin, imin, finite = magnitude_extremes(tf, omega)
+    def of_zpk(cls, tf: Zpk, omega: np.ndarray, offset: int = 0, visit=None) -> "_Extremes | None":
+        """The extremes of exact forms, reduced block by block; ``None`` if not finite somewhere.
+
+        ``visit(members, block)`` sees each block of members (their indices offset)."""
+        seen = None if visit is None else (lambda rows, *block: visit(rows + offset, *block))
+        fmax, imax, fmin, imin, finite = magnitude_extremes(tf, omega, seen)
         if not finite:
             return None
         ext = cls.__new__(cls)
@@ -405,12 +409,17 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         grids = [item.omega.grid(settings.points_per_decade) for item in spec.specs]
         grids = [np.union1d(g, item.omega.values) if item.omega.values is not None else g
                  for g, item in zip(grids, spec.specs)]
-        dense = _Dense(spec, ev, grids)
+        dense = _Dense(spec, ev, grids, settings.points_per_decade)
         dense.add(family)
+        separation = 3.0 / settings.points_per_decade
         if settings.worst_case_search and spec.uncertain and not spec.measured:
             found = []
-            for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
-                found.extend(_search(spec, ev, item, family, margin, hi, lo, omega))
+            tfs = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
+            for k, (item, (margin, hi, lo, omega)) in enumerate(zip(spec.specs, dense.margins())):
+                tf = None if item.expr_name in dense.fallback else tfs[item.expr_name]
+                own = _member_points(dense.member_peaks(k), ev.margin_function(item, tf, family), False, separation, 2)
+                seeds = _seeds(margin, hi, lo, omega, own, settings.points_per_decade)
+                found.extend(_search(spec, ev, item, family, seeds, settings.points_per_decade))
             if found:
                 extra = mem.concat(found)
                 dense.add(extra, offset=len(family))
@@ -429,9 +438,16 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         # where the exact forms and the direct evaluation disagree, every magnitude is direct
         magnitude_tfs = {name: (None if name in dense.fallback else tf) for name, tf in tfs.items()}
         results = []
-        for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
-            results.append(_refine(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), margin,
-                                   hi, lo, omega, describe, settings.tolerance_db, between=item.omega.data is None))
+        for k, (item, (margin, hi, lo, omega)) in enumerate(zip(spec.specs, dense.margins())):
+            margin_at = ev.margin_function(item, magnitude_tfs[item.expr_name], family)
+            single = kind_of(item).responses == 1
+            own = _member_points(dense.member_peaks(k), margin_at, not single, separation)
+            # one response: the envelope's local minima are its members' own, found already
+            covered = [p[0] for p in own] if single else []
+            points = own + _envelope_points(margin_at, margin, hi, lo, omega, item.omega.data is None,
+                                            covered, separation)
+            results.append(_spec_result(item, _distinct(points, separation, CRITICAL_POINTS), describe,
+                                        settings.tolerance_db))
         stability = check_stability(spec, family, design, closed_loops, describe, tfs)
         verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
         for item, r in zip(spec.specs, results):
@@ -566,18 +582,90 @@ def _zpk_rows(tf: Zpk, start: int, stop: int) -> Zpk:
 
 
 class _Dense:
-    """Worst margins of every spec on its dense grid, accumulated over batches of members."""
+    """Worst margins of every spec on its dense grid, accumulated over batches of members, and
+    each member's own local worst points (:mod:`qftopt.verify.peaks`)."""
 
-    def __init__(self, spec: Spec, ev: _Evaluator, grids: list):
+    def __init__(self, spec: Spec, ev: _Evaluator, grids: list, points_per_decade: int):
         self.spec, self.ev, self.grids = spec, ev, grids
         self.union: dict = {}
         for item, g in zip(spec.specs, grids):
             self.union[item.expr_name] = np.union1d(self.union.get(item.expr_name, g), g)
         self.ext: dict = {}
         self.tfs: dict = {}
+        self.families: list = []
+        self._joined: dict = {}
         self.zpk_gap_db = 0.0
         self.direct_fallback = False
         self.fallback: set = set()  # expressions evaluated directly everywhere (grid, refinement, design ω)
+        # per spec, its members' own minima; none over measured data (known at its frequencies only)
+        self.peaks = [MemberPeaks(kind_of(item), g, ev.bound_db(item, g), points_per_decade,
+                                  np.searchsorted(self.union[item.expr_name], g))
+                      if item.omega.data is None else None for item, g in zip(spec.specs, grids)]
+        self.columns: dict = {}  # expression → the indices of the specs on it with member minima
+        for k, item in enumerate(spec.specs):
+            if self.peaks[k] is not None:
+                self.columns.setdefault(item.expr_name, []).append(k)
+
+    def _visitor(self, name: str):
+        """``visit(members, f_db, f_max, f_min)`` on the union grid of ``name``: each spec's
+        member minima (:meth:`MemberPeaks.visit_grid`)."""
+        targets = self.columns.get(name)
+        if not targets:
+            return None
+
+        def visit(members, f_db, f_max, f_min):
+            for k in targets:
+                self.peaks[k].visit_grid(members, f_db, f_max, f_min)
+
+        return visit
+
+    def _joined_forms(self, name: str):
+        """The exact forms of every member so far (``None`` without one), and all members."""
+        key = (name, len(self.families))
+        if key not in self._joined:
+            parts = self.tfs[name]
+            tf = None if None in parts else (parts[0] if len(parts) == 1 else zpk_concat(parts))
+            fam = self.families[0] if len(self.families) == 1 else mem.concat(self.families)
+            self._joined = {k: v for k, v in self._joined.items() if k[0] != name}
+            self._joined[key] = (tf, fam)
+        return self._joined[key]
+
+    def responses(self, name: str):
+        """``responses(members, omega)``: ``20·log10|f|`` of global members at their own
+        frequencies, from the exact forms (or directly, as the grid was evaluated)."""
+        tf, fam = self._joined_forms(name)
+        expr = next(item.expr for item in self.spec.specs if item.expr_name == name)
+        if tf is not None and name not in self.fallback:
+            return lambda members, omega: row_magnitude_db(tf, members, omega)
+
+        def direct(members, omega):
+            if not len(members):
+                return np.zeros(0)
+            f = self.ev.response_db(fam.take(members), np.asarray(omega, dtype=float)[:, None], {name: expr})
+            return f[name][:, 0]
+
+        return direct
+
+    def envelope(self, name: str):
+        """``envelope(extreme, omega)``: the dense grid's largest (``"max"``) or smallest
+        (``"min"``) ``20·log10|f|`` over members, interpolated in ``log ω``."""
+        logw = np.log10(self.union[name])
+        e = self.ext[name]
+
+        def at(extreme, omega):
+            values = e.fmax if extreme == "max" else e.fmin
+            return np.interp(np.log10(omega), logw, values)
+
+        return at
+
+    def member_peaks(self, k: int) -> "MemberPeaks | None":
+        """Spec ``k``'s member minima, with the ones sampled since the last call refined."""
+        peaks = self.peaks[k]
+        if peaks is not None:
+            item = self.spec.specs[k]
+            peaks.refine(self.responses(item.expr_name), lambda w: self.ev.bound_db(item, w),
+                         self.envelope(item.expr_name))
+        return peaks
 
     def add(self, family: Family, offset: int = 0) -> None:
         """Evaluate more members and fold them into the extremes.
@@ -593,6 +681,7 @@ class _Dense:
         tfs = transfer_functions(self.spec, family, self.ev.design, exprs, rational_only=False)  # roots: small
         for name, tf in tfs.items():
             self.tfs.setdefault(name, []).append(tf)
+        self.families.append(family)
         n = len(family)
         gaps = self._agreement_gaps(family, exprs, tfs)
         for name, omega in self.union.items():
@@ -604,6 +693,7 @@ class _Dense:
             if use_direct and tf is not None:
                 self.direct_fallback = True
                 self.fallback.add(name)
+            visit = self._visitor(name)
             # pass 2: the dense grid, chunk by chunk, folded into the per-frequency extremes
             for start, stop in chunks:
                 sub = family.take(np.arange(start, stop))
@@ -611,13 +701,20 @@ class _Dense:
                     f_db = self.ev.response_db(sub, omega, {name: exprs[name]})[name]
                     _require_finite(self.spec, name, f_db, omega, sub)
                     ext = _Extremes(f_db, offset + start)
+                    if visit is not None:
+                        visit(np.arange(offset + start, offset + stop), f_db, f_db.max(axis=0), f_db.min(axis=0))
                 else:
-                    ext = _Extremes.of_zpk(_zpk_rows(tf, start, stop), omega, offset + start)
+                    ext = _Extremes.of_zpk(_zpk_rows(tf, start, stop), omega, offset + start, visit)
                     if ext is None:  # not finite somewhere: find where, for the message
                         f_db = magnitude_db(_zpk_rows(tf, start, stop), omega)
                         _require_finite(self.spec, name, f_db, omega, sub)
                         ext = _Extremes(f_db, offset + start)
                 self.ext[name] = ext if name not in self.ext else self.ext[name].merge(ext)
+            for k in self.columns.get(name, ()):
+                if tf is not None:  # lightly damped roots from the exact forms
+                    item = self.spec.specs[k]
+                    self.peaks[k].add_windows(tf, offset, self.responses(name),
+                                              lambda w, item=item: self.ev.bound_db(item, w))
         for i, (item, omega) in enumerate(zip(self.spec.specs, self.grids)):
             for key, node in zip(kind_of(item).bound_keys, kind_of(item).bound_nodes(item)):
                 if node is not None:
@@ -685,53 +782,118 @@ def _local_minima(margin: np.ndarray, count: int) -> list[int]:
     return chosen
 
 
-def _refine(item, margin_at, margin, hi, lo, omega, describe, tol, between: bool = True) -> SpecResult:
-    """Refine the local worst points between grid points; build the spec's result.
+def _polish(margin_at, w: float, a: float, b: float) -> tuple:
+    """The bounded 1-D minimum of ``margin_at`` over ``log10 ω ∈ [a, b]`` from ``ω = w``:
+    ``(ω, margin, hi, lo)``, the start's own values when the search finds nothing lower."""
+    m0, h0, l0 = margin_at(np.array([w]))
+    best = (float(w), float(m0[0]), int(h0[0]), None if l0 is None else int(l0[0]))
+    if b > a:
+        def at(logw: float) -> float:
+            return float(margin_at(np.array([10.0 ** logw]))[0][0])
+
+        res = minimize_scalar(at, bounds=(a, b), method="bounded", options={"xatol": 1e-7})
+        if res.fun < best[1]:
+            x = np.array([10.0 ** res.x])
+            mm, hh, ll = margin_at(x)
+            best = (float(x[0]), float(mm[0]), int(hh[0]), None if ll is None else int(ll[0]))
+    return best
+
+
+def _envelope_points(margin_at, margin, hi, lo, omega, between: bool = True, covered=(),
+                     separation: float = 0.0) -> list:
+    """The envelope's local worst grid points, each refined between its neighbours:
+    ``[(ω, margin, hi, lo), ...]``; none within ``separation`` decades of a ``covered`` frequency.
 
     ``margin_at(omega)`` as in :func:`_design_frequency_margin`. Without ``between`` (a spec
     over measured data, known at its frequencies only) the grid's points are the result."""
     points = []
     for i in _local_minima(margin, CRITICAL_POINTS):
-        w_best, m_best, h, l = omega[i], float(margin[i]), int(hi[i]), (None if lo is None else int(lo[i]))
+        if any(abs(np.log10(omega[i]) - np.log10(w)) <= separation for w in covered):
+            continue
         if between and 0 < i < len(omega) - 1:
-            a, b = np.log10(omega[i - 1]), np.log10(omega[i + 1])
+            points.append(_polish(margin_at, omega[i], np.log10(omega[i - 1]), np.log10(omega[i + 1])))
+        else:
+            points.append((float(omega[i]), float(margin[i]), int(hi[i]), None if lo is None else int(lo[i])))
+    return points
 
-            def at(logw: float) -> float:
-                return float(margin_at(np.array([10.0 ** logw]))[0][0])
 
-            res = minimize_scalar(at, bounds=(a, b), method="bounded", options={"xatol": 1e-7})
-            if res.fun < m_best:
-                w = np.array([10.0 ** res.x])
-                mm, hh, ll = margin_at(w)
-                w_best, m_best, h = float(w[0]), float(mm[0]), int(hh[0])
-                l = None if ll is None else int(ll[0])
-        points.append(CriticalPoint(float(w_best), m_best, describe(h), None if l is None else describe(l)))
-    points.sort(key=lambda p: p.margin_db)
-    worst = points[0]
+def _member_points(peaks, margin_at, polish: bool, separation: float, count: int = CRITICAL_POINTS) -> list:
+    """The members' own worst points (:class:`~qftopt.verify.peaks.MemberPeaks`), judged over
+    every member at their frequencies: ``[(ω, margin, hi, lo, bracket lo, bracket hi), ...]``.
+
+    A spread's other extreme was interpolated: with ``polish`` each point is refined again
+    on the exact margin inside its bracket."""
+    if peaks is None or not len(peaks.refined):
+        return []
+    rows = peaks.worst(count, separation)
+    out = []
+    exact, hi, lo = margin_at(rows[:, 2])
+    for j, row in enumerate(rows):
+        if polish:
+            point = _polish(margin_at, row[2], np.log10(row[4]), np.log10(row[5]))
+        else:
+            point = (float(row[2]), float(exact[j]), int(hi[j]), None if lo is None else int(lo[j]))
+        out.append(point + (float(row[4]), float(row[5])))
+    return out
+
+
+def _distinct(points: list, separation: float, count: int) -> list:
+    """The ``count`` lowest-margin points (``(ω, margin, ...)``) at least ``separation`` decades apart."""
+    chosen: list = []
+    for p in sorted(points, key=lambda q: q[1]):
+        if all(abs(np.log10(p[0]) - np.log10(q[0])) > separation for q in chosen):
+            chosen.append(p)
+        if len(chosen) == count:
+            break
+    return chosen
+
+
+def _spec_result(item, points: list, describe, tol: float) -> SpecResult:
+    """The spec's result from its worst points ``(ω, margin, hi, lo, ...)``, worst first."""
+    critical = [CriticalPoint(float(w), float(m), describe(h), None if l is None else describe(l))
+                for w, m, h, l, *_ in points]
+    worst = critical[0]
     return SpecResult(item.name, item.label, item.kind, worst.margin_db, worst.omega, worst.member,
-                      bool(worst.margin_db >= -tol), worst.member_low, points)
+                      bool(worst.margin_db >= -tol), worst.member_low, critical)
 
 
 SEARCH_STEP = 1e-6
-"""Forward-difference step of the worst-case search (unit box coordinates and log10 ω)."""
+"""Forward-difference step of the worst-case search (unit box coordinates, scaled ``log10 ω``)."""
 
 
-def _search(spec, ev, item, family, margin, hi, lo, omega) -> list:
+def _seeds(margin, hi, lo, omega, member_points: list, points_per_decade: int, count: int = 2) -> list:
+    """Starts of the worst-case search: the ``count`` worst of the envelope's grid minima and the
+    members' own worst points, at least 3 grid spacings apart: ``[(ω, margin, hi, lo, a, b)]``
+    with ``a, b`` the bracket (``log10 ω``) whose half-width scales the search's ``ω``."""
+    grid = []
+    for i in _local_minima(margin, count):
+        a, b = np.log10(omega[max(i - 1, 0)]), np.log10(omega[min(i + 1, len(omega) - 1)])
+        grid.append((float(omega[i]), float(margin[i]), int(hi[i]), None if lo is None else int(lo[i]), a, b))
+    own = [p[:4] + (np.log10(p[4]), np.log10(p[5])) for p in member_points]
+    return _distinct(grid + own, 3.0 / points_per_decade, count)
+
+
+def _search(spec, ev, item, family, seeds, points_per_decade: int) -> list:
     """Local worst-case search over the continuous parameters, from the worst members.
 
-    L-BFGS-B over the members' unit coordinates and ``log10 ω`` near each of the two worst
-    local minima; the objective and its forward-difference gradient are evaluated in one
-    batched call per iterate (every perturbed point is a member of the batch).
+    L-BFGS-B over the members' unit coordinates (the box faces are bounds like any other) and
+    ``log10 ω`` near each seed, the frequency scaled by the seed's bracket so that a sharp peak
+    is as well conditioned as a smooth one, and allowed to move two grid spacings (or the
+    bracket) either way; the objective and its forward-difference gradient are evaluated in
+    one batched call per iterate (every perturbed point is a member of the batch).
     """
     found = []
     u_all = mem.unit_coordinates(spec, family)
     k = u_all.shape[1]
-    for i in _local_minima(margin, 2):
-        a = np.log10(omega[max(i - 2, 0)])
-        b = np.log10(omega[min(i + 2, len(omega) - 1)])
-        starts = [int(hi[i])] + ([int(lo[i])] if lo is not None else [])
+    for w0, _, h0, l0, a, b in seeds:
+        scale = max((b - a) / 2.0, 1e-12)
+        reach = max(2.0 / points_per_decade, b - a) / scale
+        centre = np.log10(w0)
+        x_lo = max(-reach, (np.log10(item.omega.min) - centre) / scale)  # inside the spec's range
+        x_hi = min(reach, (np.log10(item.omega.max) - centre) / scale)
+        starts = [h0] + ([l0] if l0 is not None else [])
         scen = [family.scenario[j] for j in starts]
-        bounds = [(0.0, 1.0)] * (k * len(starts)) + [(a, b)]
+        bounds = [(0.0, 1.0)] * (k * len(starts)) + [(min(x_lo, 0.0), max(x_hi, 0.0))]
         upper = np.array([hi_ for _, hi_ in bounds])
 
         def members_of(x):
@@ -740,10 +902,9 @@ def _search(spec, ev, item, family, margin, hi, lo, omega) -> list:
         def values(points: np.ndarray) -> np.ndarray:
             """The margin at each row of ``points`` (``-1e6`` where not finite)."""
             fams = [mem.from_unit(spec, scen[j], points[:, j * k:(j + 1) * k], "search") for j in range(len(starts))]
-            w = 10.0 ** points[:, -1]
+            w = 10.0 ** (centre + scale * points[:, -1])
             bound = ev.bound_db(item, w)
-            diag = np.arange(len(points))
-            vals = [ev.response_db(f, w, {item.expr_name: item.expr})[item.expr_name][diag, diag] for f in fams]
+            vals = [ev.response_db(f, w[:, None], {item.expr_name: item.expr})[item.expr_name][:, 0] for f in fams]
             val = kind_of(item).margin(bound, vals)
             return np.where(np.isfinite(val), val, -1e6)
 
@@ -753,7 +914,7 @@ def _search(spec, ev, item, family, margin, hi, lo, omega) -> list:
             v = values(points)
             return float(v[0]), (v[1:] - v[0]) / steps
 
-        x0 = np.concatenate([u_all[j] for j in starts] + [[np.log10(omega[i])]])
+        x0 = np.concatenate([u_all[j] for j in starts] + [[0.0]])
         f0 = fun_and_grad(x0)[0]
         res = minimize(fun_and_grad, x0, jac=True, method="L-BFGS-B", bounds=bounds, options={"maxiter": 60})
         if res.fun < f0 - 1e-9:

@@ -175,3 +175,19 @@ def test_a_failed_check_leaves_no_margin_work_running(paper_spec, monkeypatch):
     # any job of the failed check has run or will never run.
     check_module._background().submit(lambda: None).result()
     assert started.is_set() == ran_before and started.is_set() == finished.is_set()
+
+
+def test_instability_search_skips_closed_loops_without_poles():
+    # F = Kc*(s + 1) has no poles for any member: there is no pole to push to the right, and the
+    # search says so instead of dividing by an infinite scale.
+    spec = {"parameters": {"g": {"min": 1, "max": 2}}, "tunables": {"Kc": {"min": 0.1, "max": 2}},
+            "blocks": {"F": "Kc*g*(s + 1)"},
+            "specs": [{"name": "floor", "kind": "lower", "expr": "F", "bound": 0.05, "omega": {"min": 0.1, "max": 10}}],
+            "objective": "Kc", "check": {"random_members": 20}}
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = qftopt.check(spec, {"Kc": 1.0})
+    assert r.instability_search["reason"] == "the closed loops have no poles"
+    assert r.verified

@@ -114,7 +114,11 @@ def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tf
     if np.any(sampled >= 0):
         out.reason = "sampled members are already unstable"
         return out
+    if not np.isfinite(sampled).any():
+        out.reason = "the closed loops have no poles"
+        return out
     order = np.argsort(-sampled, kind="stable")[:STARTS]
+    order = order[np.isfinite(sampled[order])]  # a member without poles has nothing to move
     u_all = mem.unit_coordinates(spec, family)
     k = u_all.shape[1]
     sub = {name: nodes[name] for name in names}

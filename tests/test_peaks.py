@@ -91,12 +91,15 @@ def resonance_spec(zeta: float, kind: str, target_db: float, shape: str = "pair"
 ZETAS = [1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 5e-2]
 
 
+@pytest.mark.parametrize("search", [True, False])
 @pytest.mark.parametrize("shape, kind", [("pair", "upper"), ("pair", "lower"), ("dipole", "upper")])
 @pytest.mark.parametrize("zeta", ZETAS)
-def test_a_sharp_peak_at_a_design_member_between_grid_points_is_found(zeta, shape, kind):
-    # exact margin at the vertex: -0.3 dB by construction of the bound
+def test_a_sharp_peak_at_a_design_member_between_grid_points_is_found(zeta, shape, kind, search):
+    # exact margin at the vertex: -0.3 dB by construction of the bound. Without the worst-case
+    # search the sampled members alone must show it (a grid with a refinement of the envelope's
+    # few lowest minima reads about +0.2 dB here for zeta <= 1e-3, from a random member).
     spec, w_peak = resonance_spec(zeta, kind, -0.3, shape)
-    r = qftopt.check(spec, {"Kc": 1.0})
+    r = qftopt.check(spec, {"Kc": 1.0}, CheckSettings(random_members=200, worst_case_search=search))
     s = r.specs[0]
     assert not r.verified
     assert s.worst_margin_db == pytest.approx(-0.3, abs=0.01)
@@ -191,3 +194,33 @@ def test_without_the_samples_about_light_roots_the_peak_is_missed(voice_coil, mo
     monkeypatch.setattr(importlib.import_module("qftopt.verify.peaks"), "LIGHT_SPACINGS", 0.0)
     blind = qftopt.check(voice_coil, voice_coil.reference_designs["hand"])
     assert blind.verified and blind.specs[0].worst_margin_db > 0.1
+
+
+def face_spec(zeta: float) -> dict:
+    """``g·(1 − 4((wn − wc)/wc)²)·wn²/(s² + 2ζ·wn·s + wn²)``: its peak is highest at ``g = 1`` (a
+    face of the box) and ``wn = wc`` (inside), a member no sampling draws; the exact margin there
+    is −0.3 dB."""
+    wc = 500.0
+    expr = f"Kc*g*(1 - 4*((wn - {wc!r})/{wc!r})**2)*wn**2/(s**2 + 2*{zeta!r}*wn*s + wn**2)"
+    spec = {
+        "parameters": {"g": {"min": 0.5, "max": 1.0}, "wn": {"min": 0.8 * wc, "max": 1.2 * wc, "nominal": 0.9 * wc}},
+        "tunables": {"Kc": {"min": 0.5, "max": 2}},
+        "blocks": {"F": expr},
+        "specs": [{"name": "peak", "kind": "upper", "expr": "F", "bound": float(pair_peak(zeta) * 10 ** (-0.3 / 20)),
+                   "omega": {"min": 10, "max": 10000}}],
+        "objective": "Kc",
+        "check": {"random_members": 100},
+    }
+    return spec
+
+
+@pytest.mark.parametrize("zeta", [1e-3, 1e-2])
+def test_the_worst_case_search_reaches_a_sharp_peak_on_a_face(zeta):
+    spec = face_spec(zeta)
+    sampled = qftopt.check(spec, {"Kc": 1.0}, CheckSettings(random_members=100, worst_case_search=False))
+    assert sampled.specs[0].worst_margin_db > -0.3 + 0.02  # the sampled members fall short of it
+    r = qftopt.check(spec, {"Kc": 1.0})
+    s = r.specs[0]
+    assert s.worst_margin_db == pytest.approx(-0.3, abs=0.01)
+    assert s.member["g"] == 1.0 and s.member["wn"] == pytest.approx(500.0, rel=0.02)
+    assert s.omega == pytest.approx(s.member["wn"] * np.sqrt(1 - 2 * zeta * zeta), rel=1e-6)  # its own peak

@@ -333,7 +333,8 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
            f"{a['check'].stability.max_real_pole:.4g} 1/s" if a["check"].stable else
            f"UNSTABLE for {a['check'].stability.unstable_count} members") + "</td>" for a in analyses.values()) + "</tr>")
     h.append("<tr><th>checker verdict</th>" + "".join(
-        f"<td class='{'ok' if a['check'].verified else 'bad'}'>{short_verdict(a['check'])}</td>" for a in analyses.values()) + "</tr>")
+        f"<td class='{'ok' if a['check'].verdict in ('VERIFIED', 'CERTIFIED') else 'bad'}'>{short_verdict(a['check'])}</td>"
+        for a in analyses.values()) + "</tr>")
     st = resolve(spec, settings)
     h.append(_prefilter_rows(analyses, tol, st.reference_prefilter_label))
     h.append(_time_rows(analyses, st.settling_time))

@@ -137,6 +137,10 @@ class Certificate:
         return out
 
 
+MEASURED_NOTE = "measured data: certification covers rational and delayed models only"
+"""Why a spec over measured data is not certified (its answer comes at once, 0 boxes)."""
+
+
 def _num(x):
     return None if x is None or not math.isfinite(x) else float(x)
 
@@ -182,7 +186,7 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
             raise ValueError("a certificate resumes on its own design and tolerance only")
         return _run(spec, design, tol, settings, executor, progress, t0 - resume.seconds, state,
                     t0 + settings.max_seconds)
-    notes: list = []
+    notes: list = [MEASURED_NOTE] if spec.measured else []  # nothing to search: the answer at once
     scopes = {s: Scope(spec, design, s) for s in spec.scenario_names}
     margin_searches, spec_notes = {}, {}
     forms: dict = {}
@@ -282,7 +286,8 @@ def _run(spec, design, tol, settings, executor, progress, t0, state, budget_end)
         ex_obj.close()
     cert = _answer(spec, design, tol, margin_searches, spec_notes, stab_searches, stab_notes, boxes,
                    time.perf_counter() - t0, ex_obj.name, list(notes))
-    if cert.status == "undecided" and not notes:
+    searching = any(not m.done for m in margin_searches.values()) or any(not s.done for _, _, s in stab_searches.values())
+    if cert.status == "undecided" and not notes and searching:
         cert.state = state  # its searches can go on (certify(..., resume=cert))
     return cert
 

@@ -52,6 +52,14 @@ def _design_from_args(spec, args) -> tuple[str, dict]:
                     "--design", file="<command line>")
 
 
+def _certifiable(spec, args) -> None:
+    """Refuse ``--certify`` at once where the certifier cannot prove (measured data)."""
+    if getattr(args, "certify", False) and spec.measured:
+        from qftopt.certify.run import MEASURED_NOTE
+
+        raise SpecError(MEASURED_NOTE, "--certify", file="<command line>")
+
+
 def _cmd_check(args) -> int:
     from qftopt.verify.check import check
     from qftopt.common.output import write_json
@@ -61,6 +69,7 @@ def _cmd_check(args) -> int:
     spec = load_spec(args.spec)
     _check_output_paths(args, spec)
     name, design = _design_from_args(spec, args)
+    _certifiable(spec, args)
     report = check(spec, design)
     if args.certify:
         from qftopt.certify.run import certify_report
@@ -71,9 +80,8 @@ def _cmd_check(args) -> int:
         if spec.notes:  # ranges cut to measured data, frequencies moved: what the text's note lines say
             data["notes"] = list(spec.notes)
         write_json(args.json, data, protect=[args.spec])
-    print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))
+    print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))  # with the certificate
     if report.certificate is not None:
-        print("\n".join(report.certificate.lines()))
         return EXIT_VERIFIED if report.certificate.status == "certified" else EXIT_NOT_VERIFIED
     return EXIT_VERIFIED if report.verified else EXIT_NOT_VERIFIED
 
@@ -92,6 +100,7 @@ def _cmd_solve(args) -> int:
         require_loop(spec, resolve(spec))
     progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
     certify_settings = None
+    _certifiable(spec, args)
     if args.certify:
         if (args.mode or spec.solve.get("mode") or "dense") == "design":
             raise SpecError("--certify proves the dense range: it does not apply to --mode design", "--certify",

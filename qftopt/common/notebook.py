@@ -42,7 +42,10 @@ def _spec_rows(report) -> list:
 def report_html(report) -> str:
     """The spec table and the stability line."""
     table = _table(["spec", "kind", "worst margin", "at", "verdict", "at design ω"], _spec_rows(report))
-    return (f"<div><b>{escape(_verdict(report))}</b> (dense range + closed-loop stability), "
+    cert = getattr(report, "certificate", None)
+    why = "the certificate's verdict" if getattr(report, "verdict", "") in ("CERTIFIED", "COUNTEREXAMPLE") else \
+        "dense range + closed-loop stability" + (f"; certificate {cert.status.upper()}" if cert is not None else "")
+    return (f"<div><b>{escape(_verdict(report))}</b> ({escape(why)}), "
             f"tolerance {report.tolerance_db:g} dB{table}"
             f"<p>stability: {escape(_stability(report))}</p></div>")
 

@@ -167,6 +167,10 @@ def certify_result(run, result):
         return _finish(run, result, cert, history, "certified", message)
     # room for the proof that did not lead to one: the cheapest design left undecided is the answer
     _, _, result, cert = min(undecided, key=lambda u: u[:2])
+    if cert.boxes == 0 and cert.notes:  # no search could run: a larger budget would not help
+        return _finish(run, result, cert, history, "undecided",
+                       f"verified on {result.report.members_checked} sampled members; not certified: "
+                       + "; ".join(cert.notes))
     message = (f"verified on {result.report.members_checked} sampled members; certification undecided "
                f"({spent:.1f} s over {len(history)} certifications): {_undecided(cert)}; raise certify.max_seconds "
                f"or certify.max_boxes{room}")

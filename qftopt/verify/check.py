@@ -40,6 +40,7 @@ from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, SpecItem, load
 from qftopt.verify.instability import InstabilitySearch, search_instability
 from qftopt.verify.stability import StabilityResult, check_stability
 from qftopt.common.threads import single_blas_thread
+from qftopt.common.verdicts import counterexample_text
 from qftopt.verify.margins import MarginResult, loop_margins
 from qftopt.verify.peaks import MemberPeaks, row_magnitude_db
 
@@ -209,15 +210,61 @@ class CheckReport:
         return self.verified
 
     @property
+    def refuted(self) -> bool:
+        """The certifier found a failing member (:attr:`certificate` status ``counterexample``)."""
+        return self.certificate is not None and self.certificate.status == "counterexample"
+
+    @property
+    def verdict(self) -> str:
+        """The one verdict in effect: ``CERTIFIED`` or ``COUNTEREXAMPLE`` when a certificate
+        decided, else the sampled ``VERIFIED`` or ``NOT VERIFIED`` (an undecided certificate
+        leaves the sampled verdict)."""
+        if self.verdict_level == "certified":
+            return "CERTIFIED"
+        if self.refuted:
+            return "COUNTEREXAMPLE"
+        return "VERIFIED" if self.verified else "NOT VERIFIED"
+
+    @property
     def verdict_level(self) -> str:
         """The strongest verdict level reached: ``"certified"`` (a proof over the continuous box
         and frequency range, :attr:`certificate`), ``"sampled"`` (verified on the sampled
-        members), ``"design_frequencies"`` (met at the design frequencies only) or ``"none"``."""
+        members, and no counterexample of the certifier), ``"design_frequencies"`` (met at the
+        design frequencies only) or ``"none"``."""
         if self.verified and self.certificate is not None and self.certificate.status == "certified":
             return "certified"
-        if self.verified:
+        if self.verified and not self.refuted:
             return "sampled"
         return "design_frequencies" if self.design_frequency_verdict else "none"
+
+    def certificate_agreement(self) -> list:
+        """Per spec the certificate judged, its worst evaluated margin beside the checker's worst,
+        and why they differ by more than the tolerance.
+
+        Returns
+        -------
+        list of dict
+            ``spec``, ``worst_evaluated_db`` (the certifier's smallest margin at a member it
+            evaluated: an upper bound of the worst), ``checker_worst_db``, ``checker_omega``
+            (rad/s), ``agrees`` and ``why`` (empty when they agree); none without a certificate.
+        """
+        out = []
+        cert_specs = getattr(self.certificate, "specs", None) or {}
+        for r in self.specs:
+            entry = cert_specs.get(r.name)
+            if entry is None or entry.get("worst_evaluated_db") is None:
+                continue
+            ev = float(entry["worst_evaluated_db"])
+            why = ""
+            if ev > r.worst_margin_db + self.tolerance_db:
+                why = (f"the certifier has not evaluated the checker's worst member ({r.worst_margin_db:+.3f} dB at "
+                       f"{r.omega:.6g} rad/s): its worst evaluated is an upper bound of the worst, not the worst")
+            elif ev < r.worst_margin_db - self.tolerance_db:
+                why = ("the certifier evaluated a member worse than every sampled one: the sampled members miss "
+                       "the worst of the box")
+            out.append({"spec": r.name, "worst_evaluated_db": ev, "checker_worst_db": float(r.worst_margin_db),
+                        "checker_omega": float(r.omega), "agrees": not why, "why": why})
+        return out
 
     @property
     def sampling(self) -> str:
@@ -229,9 +276,17 @@ class CheckReport:
 
     @property
     def verdict_summary(self) -> str:
-        """Both verdicts in one sentence, with where the dense check fails."""
+        """The verdicts in one sentence, with where the dense check fails; a certificate's
+        counterexample comes before the sampled verdict."""
         first = "met at the design frequencies" if self.design_frequency_verdict else \
             "NOT met at the design frequencies"
+        if self.refuted:
+            first += f"; COUNTEREXAMPLE by the certifier: {counterexample_text(self.certificate.counterexample)}"
+            if self.verified:
+                return (f"{first}; the {self.sampling} all pass over the dense range with closed-loop stability "
+                        "(the failing member is not among them)")
+        elif self.certificate is not None and self.verdict_level != "certified":
+            first += f"; certification {self.certificate.status.upper()}"
         if self.verified:
             if self.verdict_level == "certified":
                 return (f"{first}; VERIFIED on {self.sampling} over the dense range with closed-loop "
@@ -269,8 +324,10 @@ class CheckReport:
         out.pop("certificate")
         if cert is not None:
             out["certificate"] = cert.to_dict()
+            out["certificate"]["agreement"] = self.certificate_agreement()
         out["worst_margin_db"] = self.worst_margin_db
         out["design_frequency_margin_db"] = self.design_frequency_margin_db
+        out["verdict"] = self.verdict
         out["verdict_summary"] = self.verdict_summary
         out["verdict_level"] = self.verdict_level
         return out

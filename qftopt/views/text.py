@@ -145,9 +145,21 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
                  f"(worst {report.design_frequency_margin_db:+.3f} dB)")
     if report.design_frequency_verdict and not report.verified:
         lines.append("  passes at the design frequencies but NOT on the dense range with stability: "
-                     + report.verdict_summary.split(": ", 1)[-1])
-    lines.append(f"  verdict: {verdict_line(report)}")
+                     + report.verdict_summary.split("NOT VERIFIED on the dense range with stability: ", 1)[-1])
+    cert = getattr(report, "certificate", None)
+    if cert is not None:  # the certificate before the one verdict line, which is its verdict
+        lines.extend(certificate_lines(report))
+    lines.append(f"  verdict: {verdict_line(report, spec)}")
     return "\n".join(lines)
+
+
+def certificate_lines(report: CheckReport) -> list:
+    """The certificate's lines, with a note per spec where its worst evaluated margin and the
+    checker's worst differ by more than the tolerance, saying why."""
+    lines = report.certificate.lines()
+    notes = [f"  certify {a['spec']}: worst evaluated {a['worst_evaluated_db']:+.3f} dB, the checker's worst "
+             f"{a['checker_worst_db']:+.3f} dB: {a['why']}" for a in report.certificate_agreement() if not a["agrees"]]
+    return lines[:-1] + notes + lines[-1:]
 
 
 _LEVELS = {"certified": "certified (a proof over the whole parameter box and frequency range)",
@@ -156,16 +168,35 @@ _LEVELS = {"certified": "certified (a proof over the whole parameter box and fre
            "none": "not verified"}
 
 
-def verdict_line(report: CheckReport) -> str:
-    """The verdict and its level: certified, verified on N sampled members, or not verified."""
-    level = getattr(report, "verdict_level", "sampled" if report.verified else "none")
-    if level == "certified":
+def certifiable(spec: Spec | None) -> bool:
+    """Whether ``--certify`` can prove the spec: rational and delayed models, not measured data."""
+    return spec is None or not spec.measured
+
+
+def verdict_line(report: CheckReport, spec: Spec | None = None) -> str:
+    """The one verdict and its level: the certificate's when it decided (certified, or a
+    counterexample), else verified or not on N sampled members. ``--certify`` is offered only
+    where it can prove (:func:`certifiable`)."""
+    verdict = getattr(report, "verdict", "VERIFIED" if report.verified else "NOT VERIFIED")
+    sampled = f"{report.members_checked} sampled members"
+    cert = getattr(report, "certificate", None)
+    if verdict == "CERTIFIED":
         return (f"CERTIFIED (proof over the whole parameter box and frequency range); VERIFIED on "
-                f"{report.members_checked} sampled members (dense range + closed-loop stability)")
+                f"{sampled} (dense range + closed-loop stability)")
+    if verdict == "COUNTEREXAMPLE":
+        from qftopt.common.verdicts import counterexample_text
+
+        rest = ("the sampled members all pass: the failing member is not among them" if report.verified
+                else f"NOT VERIFIED on {sampled} either")
+        return f"COUNTEREXAMPLE by the certifier ({counterexample_text(cert.counterexample)}); {rest}"
+    if cert is not None:
+        return (f"{verdict} on {sampled} (dense range + closed-loop stability); not certified: the certificate is "
+                f"{cert.status.upper()}")
     if report.verified:
-        return (f"VERIFIED on {report.members_checked} sampled members (dense range + closed-loop stability; "
-                "sampled, not certified: --certify proves it over the whole box)")
-    return f"NOT VERIFIED on {report.members_checked} sampled members (dense range + closed-loop stability)"
+        offer = ("sampled, not certified: --certify proves it over the whole box" if certifiable(spec)
+                 else "sampled at the measured frequencies: measured data cannot be certified")
+        return f"VERIFIED on {sampled} (dense range + closed-loop stability; {offer})"
+    return f"NOT VERIFIED on {sampled} (dense range + closed-loop stability)"
 
 
 def objective_unit(spec: Spec) -> str:
@@ -238,13 +269,16 @@ def format_solve(spec: Spec, result) -> str:
         lines.append(f"  {n:<20} {fmt_value(obj, unit):>16}  {rep.worst_margin_db:>+10.3f} dB  "
                      f"{short_verdict(rep)}{'' if rep.stable else ' (UNSTABLE)'}")
     cert = getattr(result, "certificate", None)
-    if cert is not None:
+    if cert is not None and getattr(result.report, "certificate", None) is not cert:  # not in the table above
         lines.extend(cert.lines())
     rounds = getattr(result, "certification_rounds", [])
     if len(rounds) > 1:
         lines.append(f"  certifications: {len(rounds)} ({sum(r['status'] == 'counterexample' for r in rounds)} "
                      "counterexamples entered the exchange)")
-    lines.append(f"verdict level: {_LEVELS[result.report.verdict_level]} (status {result.status})")
+    level = _LEVELS[result.report.verdict_level]
+    if result.report.verdict_level == "sampled" and not certifiable(spec):
+        level = "verified on sampled members (measured data: certification covers rational and delayed models only)"
+    lines.append(f"verdict level: {level} (status {result.status})")
     lines.append(f"solve time {result.solve_seconds:.2f} s, {len(result.rounds)} rounds, "
                  f"last NLP {result.nlp.get('variables', 0)} variables x {result.nlp.get('constraints', 0)} "
                  f"constraints, {result.nlp.get('ipopt_iterations', 0)} Ipopt iterations")

@@ -43,7 +43,7 @@ specs:
     bound: 2
     omega: {min: 10, max: 20000}
 
-objective: {hf_gain: Lead}
+objective: {hf_gain: Lead*N}   # the loop's high-frequency gain: Lead's times the notch's
 
 reference_designs:
   # the notch's zero at 4000 rad/s (zeta 0.05) and its pole (zeta 0.5); the lead 200 -> 1500

@@ -1,7 +1,8 @@
 """Command-line interface: a thin layer over the public API.
 
-Exit codes: 0 verified (or met at the design frequencies, design mode), 1 not verified, no design
-found or infeasible, 2 bad input or unwritable output.
+Exit codes: 0 verified (with ``--certify``: certified), 1 not verified (a design-mode answer met at
+the design frequencies only included), not certified, no design found or infeasible, 2 bad input
+or unwritable output.
 """
 
 from __future__ import annotations
@@ -158,10 +159,16 @@ def _cmd_solve(args) -> int:
                                 simulation=out["simulation"], figures=out["figures"],
                                 simulation_images=out["simulation_images"])
             print(f"wrote {page}")
-    if args.certify:
-        return EXIT_VERIFIED if result.status == "certified" else EXIT_NOT_VERIFIED
-    met = result.verified or result.status == "met_at_design_frequencies"
-    return EXIT_VERIFIED if met else EXIT_NOT_VERIFIED
+    return solve_exit_code(result.status, bool(args.certify))
+
+
+def solve_exit_code(status: str, certify: bool = False) -> int:
+    """The exit code of ``qftopt solve`` for an answer's ``status`` (``docs/spec.md``): 0 for
+    ``verified`` and ``certified`` (with ``--certify``, ``certified`` only), 1 otherwise (a
+    design-mode answer met at the design frequencies only fails the dense range)."""
+    if certify:
+        return EXIT_VERIFIED if status == "certified" else EXIT_NOT_VERIFIED
+    return EXIT_VERIFIED if status in ("verified", "certified") else EXIT_NOT_VERIFIED
 
 
 def _check_output_paths(args, spec) -> None:

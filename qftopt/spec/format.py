@@ -28,7 +28,7 @@ TOP_KEYS = (
     "blocks", "tunables", "specs", "objective", "reference_designs", "check", "solve",
     "views", "simulation", "controller", "loop", "certify",
 )
-REQUIRED_TOP = ("parameters", "blocks", "tunables", "specs", "objective")
+REQUIRED_TOP = ("blocks", "tunables", "specs", "objective")  # a plant of numbers only needs no parameters
 
 MEASURED_KEY = "measured:member"
 """The family's value column holding each member's index into :attr:`Spec.measured_labels`
@@ -722,9 +722,13 @@ def _solve_settings(data: Any) -> dict:
 
 
 def _parameters(data: Any, scenario_data: Any) -> tuple[dict, dict]:
-    if not isinstance(data, Mapping) or not data:
-        raise SpecError(f"expected a non-empty mapping of parameter name → value, got {_typename(data)}",
-                        "parameters")
+    if data is None:  # left out: the blocks hold numbers (and scenario values) only
+        data = {}
+    elif not isinstance(data, Mapping):
+        raise SpecError(f"expected a mapping of parameter name → value, got {_typename(data)}", "parameters")
+    elif not data:
+        raise SpecError("no parameter given: list the plant's parameters (name: value, or name: {min, max} for an "
+                        "uncertain one), or leave 'parameters' out when the blocks hold numbers only", "parameters")
     scenario_params: dict = {}
     if scenario_data is not None:
         if not isinstance(scenario_data, Mapping) or not scenario_data:
@@ -1393,8 +1397,10 @@ def _expand_controllers(data: Mapping) -> Mapping:
     if isinstance(obj, Mapping):
         _keys(obj, "objective", ("hf_gain",), ("hf_gain",))
         target = obj["hf_gain"]
-        if target not in hf:
-            raise SpecError(f"hf_gain needs the name of a controller entry; controllers: {', '.join(hf) or 'none'}",
-                            "objective.hf_gain")
-        out["objective"] = hf[target]
+        # a product of controller entries (Lead*N): the product of their high-frequency gains
+        names = [n.strip() for n in target.split("*")] if isinstance(target, str) else [target]
+        if not all(n in hf for n in names):
+            raise SpecError(f"hf_gain needs the name of a controller entry, or a product of them (A*B); controllers: "
+                            f"{', '.join(hf) or 'none'}", "objective.hf_gain")
+        out["objective"] = hf[names[0]] if len(names) == 1 else "*".join(f"({hf[n]})" for n in names)
     return out

@@ -51,6 +51,8 @@ class MarginResult:
     phase_margin_member : dict or None
     members : int
         Members examined.
+    gain_margin_side : str
+        ``"lower"`` (a negative gain margin: the gain may shrink by it), ``"upper"``, or ``""``.
     """
 
     loop: str
@@ -61,6 +63,13 @@ class MarginResult:
     phase_margin_omega: float | None
     phase_margin_member: dict | None
     members: int
+    gain_margin_side: str = ""
+    """``"lower"`` for a negative gain margin (the loop stays stable as the gain shrinks by it, as an
+    unstable plant's loop does), ``"upper"`` for a positive one, ``""`` without a phase crossover."""
+
+    def __post_init__(self):
+        if self.gain_margin_omega is not None and not self.gain_margin_side:
+            self.gain_margin_side = "lower" if self.gain_margin_db < 0 else "upper"
 
 
 class _Rows:

@@ -131,15 +131,26 @@ def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
     fig, ax = plt.subplots(figsize=(9, 6.5))
     colors = _colors(len(bounds.omega))
     periods = range(int(np.floor(lo / 360.0)) + 1, int(np.ceil(hi / 360.0)) + 1)  # bounds on (-360, 0] + 360 k
+    band = FORBIDDEN_BAND * (st.magnitude_range_db[1] - st.magnitude_range_db[0])
+    window = (lo, hi) + tuple(st.magnitude_range_db)
+    rows = int(np.ceil((len(bounds.omega) + 1) / 2))  # the legend's rows (two columns), lower left
+    placed = [(0.0, 0.0, 0.46, 0.045 * rows + 0.03)]  # boxes (axes fraction) the labels keep clear of
+    labels = []
     for b, c in zip(bounds.intersection, colors):
         dist = b.distance_db(mags)
         if np.all(dist > 0):
             continue
         for k in periods:
             cs = ax.contour(b.phase_deg + 360.0 * k, mags, dist.T, levels=[0.0], colors=[c], linewidths=1.6)
+            # a strip along the bound on its forbidden side: each bound shows which side it forbids
+            ax.contourf(b.phase_deg + 360.0 * k, mags, dist.T, levels=[-band, 0.0], colors=[c], alpha=0.3)
             if k == 0 or len(periods) == 1:
-                ax.clabel(cs, fmt={0.0: f"B({b.omega:g})"}, fontsize=8, inline=True)
-            ax.contourf(b.phase_deg + 360.0 * k, mags, dist.T, levels=[-1e4, 0.0], colors=[c], alpha=0.06)
+                label = _place_label(cs, f"B({b.omega:g})", window, placed)
+                if label is not None:
+                    ax.text(label[0], label[1], label[2], color=c, fontsize=8, ha="center", va="center", zorder=5,
+                            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85})
+                    labels.append(label)
+    ax.fill_between([], [], color="0.5", alpha=0.3, label="forbidden side of each bound (strip)")
     ax.plot(ph, mg, "k-", lw=1.8, label="nominal loop $L_{0}(j\\omega)$")
     markers = []
     for om, p, m, c in zip(bounds.omega, mph, db(lm), colors):
@@ -153,7 +164,45 @@ def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
     ax.set_title(title or "QFT bounds B(ω) and nominal loop (shaded: forbidden side)")
     ax.legend(loc="lower left", fontsize=8, ncol=2)
     fixed_layout(fig, left=0.8, right=0.2, bottom=0.6, top=0.4)
-    return fig, {"phase_deg": ph, "mag_db": mg, "omega": w, "markers": markers, "phase_window": (lo, hi)}
+    return fig, {"phase_deg": ph, "mag_db": mg, "omega": w, "markers": markers, "phase_window": (lo, hi),
+                 "labels": labels, "forbidden_band_db": band}
+
+
+FORBIDDEN_BAND = 0.03
+"""Width of a bound's forbidden-side strip on the Nichols chart, as a fraction of its magnitude axis."""
+
+LABEL_POINTS = (0.62 * 8, 13.0)
+"""A bound label's size per character (width) and its height, points (8-point text in its box)."""
+
+
+def _place_label(cs, text: str, window: tuple, placed: list):
+    """Where a bound's label goes: the point of its contour ``cs`` farthest from the boxes already
+    ``placed`` (axes fractions, updated), as ``(phase, dB, text)``; ``None`` if the bound is not
+    in the ``window`` (phase lo, hi, dB lo, hi).
+
+    The label's box is estimated from its characters and the chart's axes (8 × 5.5 in), no text
+    is measured; the boxes of two labels overlap unless their centres are half their widths (or
+    heights) apart, which the choice keeps whenever the contour leaves room."""
+    lo, hi, mlo, mhi = window
+    verts = np.concatenate([p.vertices for p in cs.get_paths() if len(p.vertices)] or [np.zeros((0, 2))])
+    if not len(verts):
+        return None
+    u, v = (verts[:, 0] - lo) / (hi - lo), (verts[:, 1] - mlo) / (mhi - mlo)
+    inside = (u > 0.04) & (u < 0.96) & (v > 0.04) & (v < 0.96)
+    if not inside.any():
+        return None
+    verts, u, v = verts[inside], u[inside], v[inside]
+    step = max(1, len(u) // 400)
+    verts, u, v = verts[::step], u[::step], v[::step]
+    w, h = LABEL_POINTS[0] * len(text) / (8.0 * 72.0), LABEL_POINTS[1] / (5.5 * 72.0)
+    room = np.full(len(u), np.inf)
+    for (bu, bv, bw, bh) in placed:  # separation in half-sizes: ≥ 1 keeps the boxes apart
+        du = np.abs(u - (bu + bw / 2)) / ((w + bw) / 2)
+        dv = np.abs(v - (bv + bh / 2)) / ((h + bh) / 2)
+        room = np.minimum(room, np.maximum(du, dv))
+    i = int(np.argmax(room))
+    placed.append((u[i] - w / 2, v[i] - h / 2, w, h))
+    return float(verts[i, 0]), float(verts[i, 1]), text
 
 
 def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
@@ -237,7 +286,9 @@ def _pade_note(spec: Spec) -> str:
 def steps(spec: Spec, figures: dict, title: str = "", settings: ViewSettings | None = None):
     """Step responses, one column per design: reference step (with its prefilter) against the
     T_L and T_U steps, and the unit disturbance step, labelled with the output and units of
-    the spec's views (``views.output_name``, ``output_unit``, ``disturbance_unit``).
+    the spec's views (``views.output_name``, ``output_unit``, ``disturbance_unit``). Each
+    design has its own time axis (its simulated time, or ``views.step_plot_duration`` if
+    shorter): a fast design is not squeezed into a slow one's seconds.
 
     Parameters
     ----------
@@ -255,9 +306,9 @@ def steps(spec: Spec, figures: dict, title: str = "", settings: ViewSettings | N
         f"{out} ({dunit} per unit disturbance)" if dunit else f"{out} (per unit disturbance)")
     names = list(figures)
     fig, axes = plt.subplots(2, len(names), figsize=(5.2 * len(names), 7), squeeze=False, sharey="row")
-    tmax = max(f.t[-1] for f in figures.values())
     for j, name in enumerate(names):
         f = figures[name]
+        tmax = f.t[-1]
         ax = axes[0, j]
         if f.reference is not None:
             ax.fill_between(f.t, f.reference.min(axis=0), f.reference.max(axis=0), color="C0", alpha=0.35,

@@ -136,10 +136,14 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if mg is not None:
         gm = "none (no phase crossover)" if mg.gain_margin_omega is None else (
             f"{mg.gain_margin_db:+.3f} dB at {mg.gain_margin_omega:.4g} rad/s, {format_member(spec, mg.gain_margin_member)}")
+        which = "gain margin"
+        if mg.gain_margin_omega is not None and mg.gain_margin_db < 0:  # the gain may shrink, not grow, by it
+            which = "lower gain margin"
+            gm += f" (stable down to {10 ** (mg.gain_margin_db / 20):.3g} x the gain)"
         pm = "none (no gain crossover)" if mg.phase_margin_omega is None else (
             f"{mg.phase_margin_deg:.2f} deg at {mg.phase_margin_omega:.4g} rad/s, "
             f"{format_member(spec, mg.phase_margin_member)}")
-        lines.append(f"  loop L = {mg.loop}: worst gain margin {gm}")
+        lines.append(f"  loop L = {mg.loop}: worst {which} {gm}")
         lines.append(f"  {'':>{len(mg.loop) + 10}}worst phase margin {pm}")
     lines.append(f"  verdict at the design frequencies: {'met' if report.design_frequency_verdict else 'NOT MET'} "
                  f"(worst {report.design_frequency_margin_db:+.3f} dB)")

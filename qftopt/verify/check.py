@@ -5,10 +5,14 @@ expression parser. For one design it
 
 1. evaluates every spec on a dense logarithmic grid over the spec's range (default 200
    points per decade) for the design members plus seeded random members of every scenario;
-2. refines each local worst point between grid points with a bounded 1-D search;
-3. searches the continuous parameter box locally, started from the worst members, for a
-   worse member (vertices are not enough: in the paper's family the softest member has
-   V1o = V2o, inside the volume range);
+2. locates every member's own worst points between grid points (:mod:`qftopt.verify.peaks`):
+   its local minima on the grid, and samples about its lightly damped zeros and poles at a
+   spacing of ``ζ·ω_n/4``, refined by golden-section search, so a sharp resonance of a sampled
+   member is found wherever it falls between grid points; the envelope's local worst points
+   are refined too (a bounded 1-D search over all members);
+3. searches the continuous parameter box locally (box faces included), started from the worst
+   of those points, for a worse member (vertices are not enough: in the paper's family the
+   softest member has V1o = V2o, inside the volume range);
 4. checks closed-loop stability of every checked member (:mod:`qftopt.verify.stability`).
 
 The verdict is *verified* only if every worst margin is ≥ −tolerance, every member is

@@ -41,9 +41,10 @@ WINDOW_GRID_SPACINGS = 4.0
 beyond, the dense grid is finer than they would be."""
 
 WINDOW_OFFSETS = np.unique(np.concatenate([
-    np.arange(0.0, 1.0, 0.25), 1.25 ** np.arange(0, 35)]))
+    np.arange(0.0, 1.0, 0.25), 1.25 ** np.arange(0, 61)]))
 """Offsets ``t`` (units of ``|Re r|``) of a root's samples on each side of ``Im r``: spacing
-``|Re r|/4`` within one half-width, then growing by 1.25 (up to 1.25^34 ≈ 1990 half-widths)."""
+``|Re r|/4`` within one half-width, then growing by 1.25 (up to 1.25^60 ≈ 6.5e5 half-widths; a
+window takes those within its reach)."""
 
 REFINE_SLACK_DB = 0.25
 """Sampled local minima within this much of the spec's worst sampled margin (dB) are refined: more
@@ -133,10 +134,12 @@ def light_windows(tf: Zpk, lo: float, hi: float, points_per_decade: int) -> tupl
     centre = im[members, col]
     half = np.maximum(width[members, col], 1e-7 * centre)  # a root on the axis: a narrow window
     reach = np.maximum(WINDOW_GRID_SPACINGS * spacing * centre, half)
-    t = WINDOW_OFFSETS[WINDOW_OFFSETS <= (reach / half).max() * 1.25 + 1e-12]
+    t = WINDOW_OFFSETS[:int(np.searchsorted(WINDOW_OFFSETS, (reach / half).max(), side="right")) + 1]
     t = np.concatenate([-t[:0:-1], t])
-    omega = centre[:, None] + half[:, None] * t[None, :]
-    keep = (np.abs(half[:, None] * t[None, :]) <= reach[:, None] * 1.25 + 1e-300) & (omega >= lo) & (omega <= hi)
+    offset = half[:, None] * t[None, :]
+    omega = centre[:, None] + offset
+    # out to the first sample at or past the reach on each side, inside the range
+    keep = (np.abs(offset) <= reach[:, None] * 1.25) & (omega >= lo) & (omega <= hi)
     return members, np.where(keep, omega, np.nan)
 
 
@@ -170,7 +173,7 @@ def golden_section(fun, a: np.ndarray, b: np.ndarray, steps: int = GOLDEN_STEPS)
     Parameters
     ----------
     fun : callable
-        ``fun(x, active)``: values at ``x`` for the brackets ``active`` (indices).
+        ``fun(x)``: the value in each bracket at its point ``x[i]``.
     a, b : array, shape (n,)
         Bracket ends.
     steps : int
@@ -182,17 +185,16 @@ def golden_section(fun, a: np.ndarray, b: np.ndarray, steps: int = GOLDEN_STEPS)
         The best point met in each bracket and its value.
     """
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
-    every = np.arange(len(a))
     c = b - _INVPHI * (b - a)
     d = a + _INVPHI * (b - a)
-    fc, fd = fun(c, every), fun(d, every)
+    fc, fd = fun(c), fun(d)
     best_x, best_f = np.where(fc <= fd, c, d), np.minimum(fc, fd)
     for _ in range(steps):
         left = ~(fc > fd)  # the minimum is in [a, d] (a nan goes left)
         b = np.where(left, d, b)
         a = np.where(left, a, c)
         new = np.where(left, b - _INVPHI * (b - a), a + _INVPHI * (b - a))
-        fnew = fun(new, every)
+        fnew = fun(new)
         c, fc, d, fd = (np.where(left, new, d), np.where(left, fnew, fd),
                         np.where(left, c, new), np.where(left, fc, fnew))
         better = fnew < best_f
@@ -369,13 +371,13 @@ class MemberPeaks:
         members = cand[:, 0].astype(np.int64)
         lo, hi = np.log10(cand[:, 3]), np.log10(cand[:, 4])
 
-        def fun(x, active):
-            w = 10.0 ** x[active]
-            f = responses(members[active], w)
-            out = np.empty(len(active))
+        def fun(x):
+            w = 10.0 ** x
+            f = responses(members, w)
+            out = np.empty(len(w))
             al = allowed(w)
-            for s in np.unique(slot[active]):
-                on = slot[active] == s
+            for s in np.unique(slot):
+                on = slot == s
                 out[on] = self._slot(int(s), al[on], f[on], envelope, w[on])
             return np.where(np.isnan(out), np.inf, out)
 

@@ -1,4 +1,4 @@
-"""Tests of the nonlinear pneumatic servo model (qftopt.models.pneumatic).
+"""Tests of the nonlinear pneumatic servo model (qftopt.servo.model).
 
 Reference values are derived in docs/nonlinear_model.md; each assertion says
 where its number comes from.
@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.signal import StateSpace, lsim
 
-from qftopt.models.pneumatic import (
+from qftopt.servo.model import (
     PneumaticParams,
     Step,
     balance_pressure,

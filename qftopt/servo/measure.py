@@ -1,6 +1,6 @@
 """Simulated frequency-response measurements (FRD) of the nonlinear pneumatic servo.
 
-Stepped-sine experiments on the paper's eq. (1)–(2) (:mod:`qftopt.models.pneumatic`), done as
+Stepped-sine experiments on the paper's eq. (1)–(2) (:mod:`qftopt.servo.model`), done as
 an experimenter would on the rig: the servo integrates (its position drifts), so it is held by
 a weak proportional position loop ``u = e − Kp (x_p − x_p0)``; one experiment excites the
 valve voltage (``e``), a second one the disturbing force ``d`` acting on the load. After the
@@ -38,10 +38,10 @@ from scipy.integrate import solve_ivp
 from qftopt.common.output import write_text
 from qftopt.common.progress import progress
 from qftopt.errors import SpecError
-from qftopt.models import pneumatic as pm
-from qftopt.simulate.run import fork_map
-from qftopt.simulate.section import parse_simulation
-from qftopt.spec.format import log_grid
+from qftopt.servo import model as pm
+from qftopt.common.workers import fork_map
+from qftopt.servo.section import parse_simulation
+from qftopt.spec.format import ParameterKind, log_grid
 
 __all__ = ["CHANNELS", "CHANNEL_EXPRESSIONS", "CHANNEL_UNITS", "DEFAULT_NOISE", "Experiment", "MeasureMember",
            "Point", "default_members", "default_omega", "measure", "measure_points", "member_labels", "rows",
@@ -250,9 +250,9 @@ def _spec_value(spec, name: str, which: str, default: float) -> float:
     p = spec.parameters.get(name)
     if p is None:
         return default
-    if p.kind == "fixed":
+    if p.kind is ParameterKind.FIXED:
         return float(p.value)
-    if p.kind == "uncertain":
+    if p.kind is ParameterKind.UNCERTAIN:
         return float(getattr(p, which))
     return default
 
@@ -436,7 +436,7 @@ def linear_channels(spec, members: Sequence[MeasureMember], omega, scenario: str
                        ("tau_v", [m.tau_v for m in members]),
                        ("V1o", [base.V10 + base.A * m.x_p for m in members])):
         p = spec.parameters.get(name)
-        if p is not None and p.kind == "uncertain":
+        if p is not None and p.kind is ParameterKind.UNCERTAIN:
             table[name] = np.asarray(vals, dtype=float)
     family = from_uncertain(spec, scenario, table, "measured")
     nodes = {c: ex.parse(text, f"channel {c}") for c, text in CHANNEL_EXPRESSIONS.items()}
@@ -583,7 +583,7 @@ def measure_points(spec, members: Sequence[MeasureMember] | None = None, omega=N
     experiment : Experiment, optional
         Loop gain, sampling, amplitude limits (default :class:`Experiment`).
     workers : int, optional
-        Worker processes (:func:`qftopt.simulate.run.fork_map`; default one per core).
+        Worker processes (:func:`qftopt.common.workers.fork_map`; default one per core).
     quiet : bool
         No progress bar (it is shown on stderr only when that is a terminal).
 

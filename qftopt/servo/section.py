@@ -4,8 +4,10 @@ Parsed from ``spec.raw["simulation"]`` by :func:`parse_simulation`; every proble
 :class:`~qftopt.errors.SpecError` with a key path ``simulation.…``. The format is documented
 key by key in ``docs/simulation.md``; the model in ``docs/nonlinear_model.md``.
 
-What a model takes (its controller gains, the member keys, the parameters assumed unless the
-section sets them) comes from the model's module, e.g. :data:`qftopt.models.pneumatic.SIMULATION_DEFAULTS`.
+What the model takes (its controller gains, the member keys, the parameters assumed unless the
+section sets them) comes from :mod:`qftopt.servo.model` (:data:`~qftopt.servo.model.SIMULATION_CONTROLLER`,
+:data:`~qftopt.servo.model.SIMULATION_MEMBER_KEYS`, :data:`~qftopt.servo.model.SIMULATION_DEFAULTS`). The
+report and the CLI reach this parser through :mod:`qftopt.validation` (``model: pneumatic``).
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from qftopt.errors import SpecError
+from qftopt.spec.format import ParameterKind
 
-MODELS = {"pneumatic": "qftopt.models.pneumatic"}
-"""Model name → module (with ``SIMULATION_CONTROLLER``, ``SIMULATION_MEMBER_KEYS``, ``SIMULATION_DEFAULTS``)."""
+MODEL = "pneumatic"
+"""The ``simulation.model`` this section is read for."""
 SCENARIO_KINDS = ("reference_step", "disturbance_step", "staircase")
 SECTION_KEYS = ("model", "parameters", "controller", "prefilter", "sample_time", "output_step",
                 "tolerance", "report", "members", "scenarios", "description")
@@ -131,7 +134,7 @@ class SimulationSpec:
     Attributes
     ----------
     model : str
-        ``"pneumatic"`` (:mod:`qftopt.models.pneumatic`).
+        ``"pneumatic"`` (:mod:`qftopt.servo.model`).
     overrides : dict
         Model parameter overrides as given, merged over the model's ``SIMULATION_DEFAULTS``.
     params : PneumaticParams
@@ -172,11 +175,6 @@ class SimulationSpec:
                 "valve_gain_Kf_m": self.params.Kf,
                 "members": {n: m.to_dict() for n, m in self.members.items()},
                 "scenarios": {n: s.to_dict() for n, s in self.scenarios.items()}}
-
-
-def has_simulation(spec) -> bool:
-    """Whether the spec has a ``simulation:`` section."""
-    return isinstance(getattr(spec, "raw", None), Mapping) and spec.raw.get("simulation") is not None
 
 
 def parse_simulation(spec) -> SimulationSpec | None:
@@ -286,14 +284,16 @@ def _prefilter(pre: Any, ppath: str):
 
 
 def _parse(spec, data: Any) -> SimulationSpec:
-    import importlib
+    from qftopt.servo import model as module
+    from qftopt.validation import model_named
 
     path = "simulation"
+    model = data.get("model", MODEL) if isinstance(data, Mapping) else MODEL
+    if model != MODEL:  # another model's section, with that model's keys
+        other = model_named(model, f"{path}.model")  # an unknown name: the registry's error
+        raise SpecError(f"{model!r} is {other.title}; this parser reads the section of {MODEL!r} "
+                        "(qftopt.validation.spec_validation picks the model's own)", f"{path}.model")
     _keys(data, path, SECTION_KEYS, ("scenarios",))
-    model = data.get("model", "pneumatic")
-    if model not in MODELS:
-        raise SpecError(f"unknown model {model!r}; models: {', '.join(MODELS)}", f"{path}.model")
-    module = importlib.import_module(MODELS[model])
     PneumaticParams = module.PneumaticParams
 
     # model parameters
@@ -367,11 +367,11 @@ def _member_value(spec, key: str, value: Any, params, path: str) -> float:
         return _within_stops(_number(value, path), params, path)
     p = spec.parameters.get(key)
     if isinstance(value, str) and value in ("min", "nominal", "max"):
-        if p is None or p.kind not in ("uncertain", "fixed"):
+        if p is None or p.kind not in (ParameterKind.UNCERTAIN, ParameterKind.FIXED):
             raise SpecError(f"{value!r} needs {key!r} among the spec's parameters", path)
-        return float(p.value if p.kind == "fixed" else getattr(p, value))
+        return float(p.value if p.kind is ParameterKind.FIXED else getattr(p, value))
     v = _number(value, path, positive=(key != "b"))
-    if p is not None and p.kind == "uncertain":
+    if p is not None and p.kind is ParameterKind.UNCERTAIN:
         slack = 1e-9 * max(abs(p.min), abs(p.max))
         if not p.min - slack <= v <= p.max + slack:
             raise SpecError(f"{v:g} is outside the family's range [{p.min:g}, {p.max:g}] {p.unit}".rstrip(), path)
@@ -383,7 +383,7 @@ def _member_value(spec, key: str, value: Any, params, path: str) -> float:
 def _xp_range(spec, params):
     """Piston positions of the spec's V1o range (min, nominal, max), m, or None."""
     p = spec.parameters.get("V1o")
-    if p is None or p.kind != "uncertain":
+    if p is None or p.kind is not ParameterKind.UNCERTAIN:
         return None
     return tuple((v - params.V10) / params.A for v in (p.min, p.nominal, p.max))
 
@@ -408,7 +408,7 @@ def _members(spec, data: Any, params, path: str, keys: tuple) -> dict:
 
 
 def _scenarios(data: Any, members: dict, params, out_step: float, path: str) -> dict:
-    from qftopt.models.pneumatic import equilibrium
+    from qftopt.servo.model import equilibrium
 
     if not isinstance(data, Mapping) or not data:
         raise SpecError(f"expected a non-empty mapping of scenario name → settings, got {_typename(data)}", path)

@@ -120,3 +120,31 @@ def test_the_certifier_answers_measured_data_at_once_with_nothing_to_resume():
     cert = certify(spec, spec.reference_designs["chen_ballance"], CertifySettings(executor="serial"))
     assert cert.status == "undecided" and cert.boxes == 0 and cert.state is None
     assert "measured data: certification covers rational and delayed models only" in cert.notes
+
+
+@pytest.mark.slow
+def test_after_several_certifications_the_printed_answer_is_the_json_design(tmp_path):
+    # The servo with a 200-box budget: each certification is undecided, the next one asks for
+    # more room; the answer is the cheapest design left undecided. The text prints that
+    # design, its checker table and its certificate, as the JSON does.
+    from servo_spec import SMALL
+
+    path = tmp_path / "servo.yaml"
+    path.write_text(yaml.safe_dump(dict(SMALL, certify={"executor": "serial", "max_boxes": 200, "max_seconds": 300})))
+    out = tmp_path / "result.json"
+    proc = subprocess.run([sys.executable, "-m", "qftopt.cli", "solve", str(path), "--certify", "--quiet", "--json",
+                           str(out)], capture_output=True, text=True, cwd=ROOT, timeout=900)
+    data = json.loads(out.read_text())
+    assert len(data["certification_rounds"]) >= 2 and data["status"] == "undecided"
+    spec = qftopt.load_spec(str(path))
+    from qftopt.views.text import format_design
+
+    printed = format_design(spec, data["design"])
+    lines = proc.stdout.splitlines()
+    assert lines[lines.index(next(x for x in lines if x.startswith("optimum"))) + 2] == f"  {printed}"
+    assert f"  design: {printed}" in lines  # the checker's table is on that design
+    cheapest = min(data["certification_rounds"], key=lambda r: r["objective"])
+    assert data["design"] == cheapest["design"] and data["objective"] == cheapest["objective"]
+    assert data["certificate"]["status"] == "undecided" and data["verdict"] == "VERIFIED"
+    assert "verdict level: verified on sampled members (not certified: the certificate is UNDECIDED)" in proc.stdout
+    assert "solve --certify proves it" not in proc.stdout

@@ -106,6 +106,7 @@ class Result:
             "specs": rep["specs"],
             "stability": rep["stability"],
             "design_frequency_verdict": rep.get("design_frequency_verdict"),
+            "verdict": rep.get("verdict"),
             "verdict_summary": rep.get("verdict_summary"),
             "verdict_level": rep.get("verdict_level"),
             "sampling": {"members_checked": rep.get("members_checked"), "random_members": rep.get("random_members"),

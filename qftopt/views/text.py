@@ -280,7 +280,9 @@ def format_solve(spec: Spec, result) -> str:
         lines.append(f"  certifications: {len(rounds)} ({sum(r['status'] == 'counterexample' for r in rounds)} "
                      "counterexamples entered the exchange)")
     level = _LEVELS[result.report.verdict_level]
-    if result.report.verdict_level == "sampled" and not certifiable(spec):
+    if result.report.verdict_level == "sampled" and cert is not None:  # --certify ran and did not decide
+        level = f"verified on sampled members (not certified: the certificate is {cert.status.upper()})"
+    elif result.report.verdict_level == "sampled" and not certifiable(spec):
         level = "verified on sampled members (measured data: certification covers rational and delayed models only)"
     lines.append(f"verdict level: {level} (status {result.status})")
     lines.append(f"solve time {result.solve_seconds:.2f} s, {len(result.rounds)} rounds, "

@@ -478,7 +478,9 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
             tfs = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
             for k, (item, (margin, hi, lo, omega)) in enumerate(zip(spec.specs, dense.margins())):
                 tf = None if item.expr_name in dense.fallback else tfs[item.expr_name]
-                own = _member_points(dense.member_peaks(k), ev.margin_function(item, tf, family), False, separation, 2)
+                # a start needs its member(s): a spread's low member comes from all members
+                margin_at = None if kind_of(item).responses == 1 else ev.margin_function(item, tf, family)
+                own = _member_points(dense.member_peaks(k), margin_at, False, separation, 2)
                 seeds = _seeds(margin, hi, lo, omega, own, settings.points_per_decade)
                 found.extend(_search(spec, ev, item, family, seeds, settings.points_per_decade))
             if found:
@@ -883,10 +885,13 @@ def _member_points(peaks, margin_at, polish: bool, separation: float, count: int
     every member at their frequencies: ``[(ω, margin, hi, lo, bracket lo, bracket hi), ...]``.
 
     A spread's other extreme was interpolated: with ``polish`` each point is refined again
-    on the exact margin inside its bracket."""
+    on the exact margin inside its bracket. Without ``margin_at`` (``None``) a one-response
+    point is its member's own margin."""
     if peaks is None or not len(peaks.refined):
         return []
     rows = peaks.worst(count, separation)
+    if margin_at is None:
+        return [(float(r[2]), float(r[3]), int(r[0]), None, float(r[4]), float(r[5])) for r in rows]
     out = []
     exact, hi, lo = margin_at(rows[:, 2])
     for j, row in enumerate(rows):

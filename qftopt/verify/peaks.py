@@ -65,9 +65,9 @@ MINIMA_PER_ROW = 8
 """At most this many local minima per member, slot and block are kept (the lowest): a response
 flat to rounding error would otherwise make every sample a local minimum."""
 
-GOLDEN_STEPS = 32
-"""Golden-section steps per bracket: the bracket shrinks by 0.618^32 ≈ 2e-7 (a grid bracket to
-2e-9 decades)."""
+GOLDEN_STEPS = 24
+"""Golden-section steps per bracket: the bracket shrinks by 0.618^24 ≈ 1e-5 (a grid bracket of
+0.01 decade to 1e-7 decade, where a minimum of curvature 10^4 dB per decade² is 1e-10 dB off)."""
 
 _INVPHI = (np.sqrt(5.0) - 1.0) / 2.0
 
@@ -89,17 +89,15 @@ def row_magnitude_db(tf: Zpk, rows: np.ndarray, omega: np.ndarray) -> np.ndarray
     numpy.ndarray, shape (p,)
     """
     rows = np.asarray(rows, dtype=np.int64)
-    omega = np.asarray(omega, dtype=float)
+    omega = np.asarray(omega, dtype=float)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
         out = 20.0 * np.log10(np.abs(tf.k[rows]))
         for roots, sign in ((tf.zeros, 10.0), (tf.poles, -10.0)):
-            for j in range(roots.shape[1]):
-                r = roots[rows, j]
-                present = ~np.isnan(r)
-                if not present.any():
-                    continue
-                sq = r.real * r.real + (omega - r.imag) ** 2
-                out += np.where(present, sign * np.log10(np.where(present, sq, 1.0)), 0.0)
+            if roots.shape[1]:
+                r = roots[rows]
+                d = omega - r.imag
+                sq = r.real * r.real + d * d  # |jω − r|², nan for an absent root
+                out += sign * np.sum(np.log10(sq), axis=1, where=~np.isnan(r))
     return out
 
 

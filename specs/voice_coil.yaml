@@ -46,8 +46,11 @@ specs:
 objective: {hf_gain: Lead*N}   # the loop's high-frequency gain: Lead's times the notch's
 
 reference_designs:
-  # the notch's zero at 4000 rad/s (zeta 0.05) and its pole (zeta 0.5); the lead 200 -> 1500
-  # rad/s, the lag 10 -> 30 rad/s
+  # The lead: zero 200, pole 1500 rad/s; the lag: pole 10, zero 30 rad/s; the notch's zero pair
+  # at 4000 rad/s (zeta 0.05), its pole pair at 4000 rad/s (zeta 0.5). It breaks |S| <= 2 at
+  # the vertex k = 1.3e6, zeta_r = 0.01, w_r = 5000: max|S| = 2.0707 at 4986.54 rad/s, -0.302 dB
+  # (python-control on that member, tests/test_peaks.py), between the checker's grid points
+  # 4954.5 and 5011.9 rad/s.
   hand: {Lead_k: 0.2084, Lead_z1: 200, Lead_p1: 1500, Lead_z2: 30, Lead_p2: 10,
          N_wn_zero1: 4000, N_zeta_zero1: 0.05, N_wn_pole1: 4000, N_zeta_pole1: 0.5}
 

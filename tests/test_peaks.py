@@ -224,3 +224,17 @@ def test_the_worst_case_search_reaches_a_sharp_peak_on_a_face(zeta):
     assert s.worst_margin_db == pytest.approx(-0.3, abs=0.01)
     assert s.member["g"] == 1.0 and s.member["wn"] == pytest.approx(500.0, rel=0.02)
     assert s.omega == pytest.approx(s.member["wn"] * np.sqrt(1 - 2 * zeta * zeta), rel=1e-6)  # its own peak
+
+
+def test_the_members_own_points_do_not_depend_on_how_members_are_chunked(voice_coil, monkeypatch):
+    # The grid's samples are kept against the final envelope, so the blocks the dense grid is
+    # evaluated in (CHUNK_ELEMENTS) change nothing, bit for bit.
+    check_module = importlib.import_module("qftopt.verify.check")
+    settings = dataclasses.replace(voice_coil.check, random_members=100)
+    whole = qftopt.check(voice_coil, voice_coil.reference_designs["hand"], settings)
+    monkeypatch.setattr(check_module, "CHUNK_ELEMENTS", 1000)  # 1 member per chunk on 662 points
+    chunked = qftopt.check(voice_coil, voice_coil.reference_designs["hand"], settings)
+    assert chunked.members_checked == whole.members_checked
+    for a, b in zip(whole.specs, chunked.specs):
+        assert [(c.omega, c.margin_db, c.member) for c in a.critical] == \
+            [(c.omega, c.margin_db, c.member) for c in b.critical]

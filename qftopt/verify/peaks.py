@@ -8,17 +8,20 @@ one member's response ``20·log10|f_m|`` in one of those places and the envelope
 in the rest, so the spec's margin at a frequency is the smallest slot margin over members
 and slots, and each of its local minima is a local minimum of some member's slot margin.
 
-1. **On the dense grid**, each member's local minima of each slot margin are bracketed by
-   their neighbours (:meth:`MemberPeaks.visit_grid`, called on each block of members as the
-   dense grid is evaluated).
+1. **On the dense grid**, each member's local minima of its margin are bracketed by their
+   neighbours (:meth:`MemberPeaks.visit_grid`, called on each block of members as the dense
+   grid is evaluated; for a one-response kind: a spread's grid minima are the envelope's, which
+   the checker refines between grid points).
 2. **Near each lightly damped zero or pole** ``r`` of a member's exact form (``|Re r|`` below
    :data:`LIGHT_SPACINGS` grid spacings at ``ω = Im r``: a damping below 0.093 at 200 points
    per decade) the member is sampled at offsets ``t·|Re r|`` about ``Im r``
    (:data:`WINDOW_OFFSETS`, spacing ``ζ·ω_n/4`` at the root), out to where the grid is as
    fine, and the local minima there are bracketed the same way (:meth:`MemberPeaks.add_windows`).
-3. **Refinement.** The brackets whose sampled margin is within :data:`REFINE_SLACK_DB` of the
-   spec's worst (at most :data:`MAX_REFINED`, worst first) are refined together by
-   golden-section search on ``log10 ω`` (:func:`golden_section`, numpy over the brackets).
+3. **Refinement.** The brackets whose sampled margin is within :data:`GRID_SLACK_DB` (grid) or
+   :data:`REFINE_SLACK_DB` (root samples) of the spec's worst (at most :data:`MAX_REFINED`,
+   worst first) are refined together by golden-section search on ``log10 ω``
+   (:func:`golden_section`, numpy over the brackets). Which grid samples are kept does not
+   depend on how the members came in blocks: they are judged against the final envelope.
 
 A member's response at its own frequencies comes from its exact zero/pole/gain form
 (:func:`row_magnitude_db`) or, for an expression without one, from the direct evaluation; the
@@ -47,9 +50,9 @@ WINDOW_OFFSETS = np.unique(np.concatenate([
 window takes those within its reach)."""
 
 REFINE_SLACK_DB = 0.25
-"""Sampled local minima within this much of the spec's worst sampled margin (dB) are refined: more
-than a bracket can hide once the light roots are sampled (about 0.07 dB at a quarter half-width,
-0.02 dB on the grid for damping above :data:`LIGHT_SPACINGS` spacings)."""
+"""Local minima of the root samples within this much of the spec's worst sampled margin (dB)
+are refined: more than such a bracket can hide (10·log10(1 + 1/64) ≈ 0.07 dB at the quarter
+half-width spacing next to a root)."""
 
 GRID_SLACK_DB = 0.05
 """A grid sample is kept only within this much (dB) of its slot's envelope at its frequency
@@ -165,6 +168,16 @@ def interior_minima(g: np.ndarray) -> np.ndarray:
     return mins
 
 
+def _lowest_per_row(rows: np.ndarray, g: np.ndarray, count: int) -> np.ndarray:
+    """Indices of the ``count`` lowest ``g`` of each row (ties: first)."""
+    order = np.lexsort((g, rows))
+    r = rows[order]
+    start = np.r_[True, r[1:] != r[:-1]]
+    position = np.arange(len(r))
+    rank = position - np.maximum.accumulate(np.where(start, position, 0))
+    return np.sort(order[rank < count])
+
+
 def golden_section(fun, a: np.ndarray, b: np.ndarray, steps: int = GOLDEN_STEPS) -> tuple:
     """Local minima of ``fun`` in the brackets ``[a_i, b_i]``, all brackets at once.
 
@@ -228,7 +241,7 @@ class MemberPeaks:
         contiguous = len(self.columns) and self.columns[-1] - self.columns[0] + 1 == len(self.columns)
         self._span = slice(int(self.columns[0]), int(self.columns[-1]) + 1) if contiguous else self.columns
         self.lo, self.hi = float(self.grid[0]), float(self.grid[-1])
-        self._pending: list = []  # (member, slot, omega, bracket lo, bracket hi, response dB)
+        self._pending: list = []  # member, slot, omega, bracket lo, hi, response dB, 0 grid / 1 root samples
         self.refined = np.zeros((0, 6))  # member, slot, omega, margin dB, bracket lo, hi
         # per slot, the envelope of the members seen so far (for a one-response kind also the
         # worst margin so far): a sample far from both cannot bind
@@ -299,14 +312,13 @@ class MemberPeaks:
             gr = self._slot(slot, self.allowed_grid[right], f[r, self.columns[right]])
             ok = (g <= gl) & (g <= gr)
             r, i, left, right, g = r[ok], i[ok], left[ok], right[ok], g[ok]
-            limit = MINIMA_PER_ROW * len(members)
-            if len(r) > limit:  # a response flat to rounding error: keep the lowest
-                keep = np.argsort(g, kind="stable")[:limit]
+            if len(r) > MINIMA_PER_ROW and np.bincount(r).max() > MINIMA_PER_ROW:
+                keep = _lowest_per_row(r, g, MINIMA_PER_ROW)  # a response flat to rounding error
                 r, i, left, right = r[keep], i[keep], left[keep], right[keep]
             if len(r):
                 self._pending.append(np.stack([
                     members[r].astype(float), np.full(len(r), float(slot)), self.grid[i],
-                    self.grid[left], self.grid[right], f[r, self.columns[i]]], axis=1))
+                    self.grid[left], self.grid[right], f[r, self.columns[i]], np.zeros(len(r))], axis=1))
 
     def add_windows(self, tf: Zpk, offset: int, responses, allowed) -> None:
         """Sample each member of ``tf`` about its lightly damped roots; record the local minima.
@@ -338,7 +350,7 @@ class MemberPeaks:
             if len(rr):
                 self._pending.append(np.stack([
                     (offset + rows[rr]).astype(float), np.full(len(rr), float(slot)), omega[rr, jj],
-                    omega[rr, jj - 1], omega[rr, jj + 1], f[rr, jj]], axis=1))
+                    omega[rr, jj - 1], omega[rr, jj + 1], f[rr, jj], np.ones(len(rr))], axis=1))
 
     def refine(self, responses, allowed, envelope) -> None:
         """Refine the pending sampled minima near the spec's worst; keep them in :attr:`refined`.
@@ -357,14 +369,29 @@ class MemberPeaks:
         self._pending = []
         slot = cand[:, 1].astype(int)
         omega = cand[:, 2]
+        # The grid's samples were kept against the envelope of the members seen so far; against
+        # the final one the same samples remain however the members came in blocks.
+        grid = cand[:, 6] == 0
+        near_envelope = np.ones(len(cand), dtype=bool)
+        for s, extreme in enumerate(self.kind.extremes):
+            on = grid & (slot == s)
+            if on.any():
+                env = envelope(extreme, omega[on])
+                near_envelope[on] = (cand[on, 5] >= env - GRID_SLACK_DB) if extreme == "max" else \
+                    (cand[on, 5] <= env + GRID_SLACK_DB)
+        cand, slot, omega = cand[near_envelope], slot[near_envelope], omega[near_envelope]
+        if not len(cand):
+            return
         al = allowed(omega)
         value = np.empty(len(cand))
         for s in np.unique(slot):
             on = slot == s
             value[on] = self._slot(int(s), al[on], cand[on, 5], envelope, omega[on])
         best = min(float(np.min(value)), float(np.min(self.refined[:, 3])) if len(self.refined) else np.inf)
-        near = np.flatnonzero(value <= best + REFINE_SLACK_DB)
-        near = near[np.argsort(value[near], kind="stable")][:MAX_REFINED]
+        # a grid sample as the grid visit kept it (within GRID_SLACK_DB), root samples wider
+        slack = np.where(cand[:, 6] == 0, GRID_SLACK_DB if len(self.kind.extremes) == 1 else np.inf, REFINE_SLACK_DB)
+        near = np.flatnonzero(value <= best + slack)
+        near = near[np.lexsort((omega[near], cand[near, 0], value[near]))][:MAX_REFINED]  # ties: member, ω
         cand, value, slot = cand[near], value[near], slot[near]
         members = cand[:, 0].astype(np.int64)
         lo, hi = np.log10(cand[:, 3]), np.log10(cand[:, 4])

@@ -144,6 +144,10 @@ class CertifierState:
         return sum(m.boxes for m in self.margin_searches.values()) + sum(ls.search.boxes for ls in self.loops.values())
 
 
+MEASURED_NOTE = "measured data: certification covers rational and delayed models only"
+"""Why a spec over measured data is not certified (its answer comes at once, 0 boxes)."""
+
+
 def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | None = None, executor=None,
             tolerance_db: float | None = None, progress=None, resume: Certificate | None = None) -> Certificate:
     """Prove (or refute) that a design meets every spec for every member and frequency.
@@ -187,6 +191,8 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
             raise ValueError("a certificate resumes on its own design, tolerance and strictness only")
         return _run(spec, settings, executor, progress, t0 - resume.seconds, state, t0 + settings.max_seconds)
     state = CertifierState(design, tol, settings.strict)
+    if spec.measured:  # nothing to search: the answer at once
+        state.notes.append(MEASURED_NOTE)
     scopes = {s: Scope(spec, design, s) for s in spec.scenario_names}
     forms: dict = {}
 
@@ -277,7 +283,8 @@ def _run(spec, settings, executor, progress, t0, state: CertifierState, budget_e
     finally:
         ex_obj.close()
     cert = _answer(spec, state, boxes, time.perf_counter() - t0, ex_obj.name)
-    if cert.status is Status.UNDECIDED and not state.notes:
+    searching = any(not s.done for s in state.searches())
+    if cert.status is Status.UNDECIDED and not state.notes and searching:
         cert.state = state  # its searches can go on (certify(..., resume=cert))
     return cert
 

@@ -1,7 +1,8 @@
 """Command-line interface: a thin layer over the public API.
 
-Exit codes: 0 verified (or met at the design frequencies, design mode), 1 not verified, no design
-found or infeasible, 2 bad input or unwritable output.
+Exit codes: 0 verified (with ``--certify``: certified), 1 not verified (a design-mode answer met at
+the design frequencies only included), not certified, no design found or infeasible, 2 bad input
+or unwritable output.
 """
 
 from __future__ import annotations
@@ -54,6 +55,14 @@ def _design_from_args(spec, args) -> tuple[str, dict]:
                     "--design", file="<command line>")
 
 
+def _certifiable(spec, args) -> None:
+    """Refuse ``--certify`` at once where the certifier cannot prove (measured data)."""
+    if (getattr(args, "certify", False) or getattr(args, "strict", False)) and spec.measured:
+        from qftopt.certify.run import MEASURED_NOTE
+
+        raise SpecError(MEASURED_NOTE, "--certify", file="<command line>")
+
+
 def _cmd_check(args) -> int:
     from qftopt.verify.check import check
     from qftopt.common.output import write_json
@@ -63,6 +72,7 @@ def _cmd_check(args) -> int:
     spec = load_spec(args.spec)
     _check_output_paths(args, spec)
     name, design = _design_from_args(spec, args)
+    _certifiable(spec, args)
     if args.certify or args.strict:
         command_line_settings(spec, args)  # bad flags before the work
     report = check(spec, design)
@@ -73,9 +83,8 @@ def _cmd_check(args) -> int:
         if spec.notes:  # ranges cut to measured data, frequencies moved: what the text's note lines say
             data["notes"] = list(spec.notes)
         write_json(args.json, data, protect=[args.spec])
-    print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))
+    print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))  # with the certificate
     if report.certificate is not None:
-        print("\n".join(report.certificate.lines()))
         return EXIT_VERIFIED if report.certificate.status == "certified" else EXIT_NOT_VERIFIED
     return EXIT_VERIFIED if report.verified else EXIT_NOT_VERIFIED
 
@@ -94,6 +103,7 @@ def _cmd_solve(args) -> int:
         require_loop(spec, resolve(spec))
     progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
     certify_settings = None
+    _certifiable(spec, args)
     if args.certify or args.strict:
         if args.max_boxes is not None and args.max_boxes < 1:
             raise SpecError(f"expected a whole number ≥ 1, got {args.max_boxes}", "--max-boxes", file="<command line>")
@@ -154,10 +164,16 @@ def _cmd_solve(args) -> int:
                                 simulation=out["simulation"], figures=out["figures"],
                                 simulation_images=out["simulation_images"])
             print(f"wrote {page}")
-    if args.certify:
-        return EXIT_VERIFIED if result.status == "certified" else EXIT_NOT_VERIFIED
-    met = result.verified or result.status == "met_at_design_frequencies"
-    return EXIT_VERIFIED if met else EXIT_NOT_VERIFIED
+    return solve_exit_code(result.status, bool(args.certify))
+
+
+def solve_exit_code(status: str, certify: bool = False) -> int:
+    """The exit code of ``qftopt solve`` for an answer's ``status`` (``docs/spec.md``): 0 for
+    ``verified`` and ``certified`` (with ``--certify``, ``certified`` only), 1 otherwise (a
+    design-mode answer met at the design frequencies only fails the dense range)."""
+    if certify:
+        return EXIT_VERIFIED if status == "certified" else EXIT_NOT_VERIFIED
+    return EXIT_VERIFIED if status in ("verified", "certified") else EXIT_NOT_VERIFIED
 
 
 def _check_output_paths(args, spec) -> None:

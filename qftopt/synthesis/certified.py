@@ -209,6 +209,10 @@ def certify_result(run, result):
         return _finish(run, result, cert, history, "certified", message)
     # room for the proof that did not lead to one: the cheapest design left undecided is the answer
     _, _, result, cert = min(undecided, key=lambda u: u[:2])
+    if cert.boxes == 0 and cert.notes:  # no search could run: a larger budget would not help
+        return _finish(run, result, cert, history, "undecided",
+                       f"verified on {result.report.members_checked} sampled members; not certified: "
+                       + "; ".join(cert.notes))
     message = (f"verified on {result.report.members_checked} sampled members; certification undecided "
                f"({budget.boxes_spent} boxes over {len(history)} certifications): {_undecided(cert)}; "
                f"{_raise(budget)}{room}")

@@ -30,16 +30,35 @@ class Status(str, enum.Enum):
 
 
 def short_verdict(report) -> str:
-    """What a certificate proved, ``VERIFIED on N sampled members`` or ``NOT VERIFIED on N
-    sampled members``.
+    """What a certificate proved (``CERTIFIED: every margin ≥ ...``), ``COUNTEREXAMPLE
+    (certifier)``, ``VERIFIED on N sampled members`` or ``NOT VERIFIED on N sampled members``.
 
     Parameters
     ----------
     report : CheckReport
-        Its ``verdict_level`` (``certified``, ``sampled``, ``none``) and, when certified, its
+        Its ``verdict`` (the certificate's when it decided) and, when certified, its
         ``certificate``.
     """
-    if report.verdict_level == "certified":
+    if report.verdict == "CERTIFIED":
         return report.certificate.describe()
+    if report.verdict == "COUNTEREXAMPLE":
+        return "COUNTEREXAMPLE (certifier)"
     word = "VERIFIED" if report.verified else "NOT VERIFIED"
     return f"{word} on {report.members_checked} sampled members"
+
+
+def counterexample_text(cx: dict) -> str:
+    """A certifier's counterexample in words: what fails, by how much, where, for which member.
+
+    Parameters
+    ----------
+    cx : dict
+        ``parameters``, ``scenario``, ``omega`` (rad/s) and ``margin_db`` with ``spec``, or
+        ``pole_real`` (1/s) with ``function`` (:attr:`qftopt.certify.Certificate.counterexample`).
+    """
+    who = ", ".join(f"{k}={v:.6g}" for k, v in cx["parameters"].items())
+    if cx.get("scenario"):
+        who = f"{cx['scenario']} {who}".strip()
+    if cx.get("margin_db") is not None:
+        return f"{cx.get('spec')} {cx['margin_db']:+.3f} dB at {cx['omega']:.6g} rad/s for {who}"
+    return f"{cx.get('function')}: closed-loop pole real part {cx['pole_real']:+.4g} 1/s for {who}"

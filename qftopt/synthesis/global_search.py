@@ -18,7 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import qmc
+
+from qftopt.synthesis.sobol_table import unit_points
 
 SCREEN_POINTS = 256
 """Sobol' points screened by default (a power of two keeps the sequence balanced)."""
@@ -63,20 +64,26 @@ def sobol_points(lo: np.ndarray, hi: np.ndarray, n: int, seed: int) -> np.ndarra
     """
     if n <= 0:
         return np.zeros((0, len(lo)))
-    m = int(np.ceil(np.log2(n)))
-    u = qmc.Sobol(d=len(lo), scramble=True, seed=seed).random_base2(m)[:n]
+    u = unit_points(len(lo), n, seed)  # scipy.stats.qmc.Sobol's, without importing scipy.stats
     u = np.clip(-OVERSHOOT + (1 + 2 * OVERSHOOT) * u, 0.0, 1.0)
     return lo + u * (hi - lo)
 
 
-def screen(xs: np.ndarray, degree, violation, objective) -> Screen:
-    """Score every point of ``xs`` with the three given functions of a scaled design."""
-    deg = np.array([degree(x) for x in xs], dtype=float)
+def screen(xs: np.ndarray, degree, violation, objective, degrees=None, violations=None) -> Screen:
+    """Score every point of ``xs`` with the three given functions of a scaled design;
+    ``degrees`` and ``violations`` (optional) give ``degree`` and ``violation`` of every row of
+    ``xs`` at once."""
+    xs = np.asarray(xs, dtype=float)
+    deg = (np.asarray(degrees(xs), dtype=float) if degrees is not None
+           else np.array([degree(x) for x in xs], dtype=float))
+    if violations is not None:
+        with np.errstate(all="ignore"):
+            many = np.asarray(violations(xs), dtype=float)
     vio = np.full(len(xs), np.inf)
     obj = np.full(len(xs), np.inf)
     for i, x in enumerate(xs):
         with np.errstate(all="ignore"):
-            v = violation(x)
+            v = violation(x) if violations is None else many[i]
             f = objective(x)
         vio[i] = max(0.0, v) if np.isfinite(v) else np.inf
         obj[i] = f if np.isfinite(f) else np.inf

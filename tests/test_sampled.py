@@ -111,6 +111,22 @@ def test_as_T_goes_to_zero_the_sampled_loop_is_the_continuous_one():
         np.testing.assert_allclose(got[name], want[name], rtol=2e-4)
 
 
+def test_the_screenings_batched_responses_are_the_sampled_loops():
+    """Several designs at once (the global phase's screening) give each design's own response."""
+    from qftopt.evaluate.response import responses_at_designs
+
+    spec = qftopt.load_spec(paper(1e-3))
+    fam = mem.design_members(spec)
+    omega = np.logspace(-1, 2.5, 25)
+    designs = [{"Kp": 20, "Ki": 26, "K_PL": 0.5e-5, "tau_HP": 1 / 15},
+               {"Kp": 12, "Ki": 40, "K_PL": 1e-5, "tau_HP": 0.1}]
+    item = spec.specs[0]
+    got = responses_at_designs(spec, fam, designs, item.expr, omega)
+    for d, row in zip(designs, got):
+        want = frequency_response(spec, fam, d, {"f": item.expr}, omega)["f"]
+        np.testing.assert_allclose(row, want, rtol=1e-12)
+
+
 def test_a_range_above_nyquist_names_its_key():
     with pytest.raises(SpecError, match=r"specs\[0\]\.omega\.max: .*Nyquist frequency π/T = 314\.159"):
         qftopt.load_spec(paper(0.01))

@@ -163,6 +163,25 @@ def test_the_certifier_and_the_views_say_they_do_not_cover_sampled_loops():
         require_loop(spec, resolve(spec))
 
 
+def test_a_sampled_verdict_does_not_offer_certify_and_the_cli_refuses_it_at_once():
+    import subprocess
+    import sys
+
+    from qftopt.views.text import format_report
+
+    spec = qftopt.load_spec("specs/digital/qft-toolbox-ex12-3ms.yaml")
+    r = qftopt.check(spec, spec.reference_designs["published"], QUICK)
+    last = format_report(spec, r).splitlines()[-1]
+    assert r.verified and "--certify" not in last and "the certifier does not cover sampled loops" in last
+    proc = subprocess.run([sys.executable, "-m", "qftopt.cli", "check", "specs/digital/qft-toolbox-ex12-3ms.yaml",
+                           "--design", "published", "--certify"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().endswith("--certify: the certifier does not yet cover sampled loops (sampling_time): "
+                                        "its enclosures are of continuous plants, not of their zero-order-hold "
+                                        "equivalents; the checker's verdict on the discrete loop (sampled members) "
+                                        "is the strongest one given")
+
+
 def test_margins_of_the_sampled_loop_lie_below_nyquist():
     spec = qftopt.load_spec(paper(5e-3, {"specs": [
         {"name": "rs", "kind": "upper", "expr": "T", "bound": 1.24, "omega": {"min": 0.1, "max": 600}}]}))

@@ -70,9 +70,7 @@ def certification_tolerance(spec, tolerance_db: float | None = None) -> float:
         one given here); for a sampled spec, which the certifier does not cover.
     """
     if getattr(spec, "sampled", None) is not None:
-        raise SpecError("the certifier does not yet cover sampled loops (sampling_time): its enclosures are of "
-                        "continuous plants, not of their zero-order-hold equivalents; the checker's verdict on the "
-                        "discrete loop (sampled members) is the strongest one given", "sampling_time", file=spec.file)
+        raise SpecError(SAMPLED_NOTE, "sampling_time", file=spec.file)
     tol = spec.check.tolerance_db if tolerance_db is None else float(tolerance_db)
     if tol > MAX_TOLERANCE_DB:
         path = "check.tolerance_db" if tol == spec.check.tolerance_db else "tolerance_db"
@@ -150,6 +148,11 @@ class CertifierState:
 
 MEASURED_NOTE = "measured data: certification covers rational and delayed models only"
 """Why a spec over measured data is not certified (its answer comes at once, 0 boxes)."""
+
+SAMPLED_NOTE = ("the certifier does not yet cover sampled loops (sampling_time): its enclosures are of "
+                "continuous plants, not of their zero-order-hold equivalents; the checker's verdict on the "
+                "discrete loop (sampled members) is the strongest one given")
+"""Why a sampled spec is not certified (refused before any work)."""
 
 
 def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | None = None, executor=None,

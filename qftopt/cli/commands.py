@@ -56,11 +56,11 @@ def _design_from_args(spec, args) -> tuple[str, dict]:
 
 
 def _certifiable(spec, args) -> None:
-    """Refuse ``--certify`` at once where the certifier cannot prove (measured data)."""
-    if (getattr(args, "certify", False) or getattr(args, "strict", False)) and spec.measured:
-        from qftopt.certify.run import MEASURED_NOTE
+    """Refuse ``--certify`` at once where the certifier cannot prove (measured data, a sampled loop)."""
+    if (getattr(args, "certify", False) or getattr(args, "strict", False)) and (spec.measured or spec.sampled):
+        from qftopt.certify.run import MEASURED_NOTE, SAMPLED_NOTE
 
-        raise SpecError(MEASURED_NOTE, "--certify", file="<command line>")
+        raise SpecError(SAMPLED_NOTE if spec.sampled else MEASURED_NOTE, "--certify", file="<command line>")
 
 
 def _cmd_check(args) -> int:

@@ -178,8 +178,16 @@ _LEVELS = {"certified": "certified (a proof over the whole parameter box and fre
 
 
 def certifiable(spec: Spec | None) -> bool:
-    """Whether ``--certify`` can prove the spec: rational and delayed models, not measured data."""
-    return spec is None or not spec.measured
+    """Whether ``--certify`` can prove the spec: continuous rational and delayed models, not
+    measured data or a sampled loop."""
+    return spec is None or not (spec.measured or getattr(spec, "sampled", None) is not None)
+
+
+def _not_certifiable(spec: Spec) -> str:
+    """Why the certifier does not cover ``spec``, in a few words."""
+    if getattr(spec, "sampled", None) is not None:
+        return "a sampled loop: the certifier covers continuous loops only"
+    return "measured data: certification covers rational and delayed models only"
 
 
 def verdict_line(report: CheckReport, spec: Spec | None = None) -> str:
@@ -202,8 +210,12 @@ def verdict_line(report: CheckReport, spec: Spec | None = None) -> str:
         return (f"{verdict} on {sampled} (dense range + closed-loop stability); not certified: the certificate is "
                 f"{cert.status.upper()}")
     if report.verified:
-        offer = ("sampled, not certified: --certify proves it over the whole box" if certifiable(spec)
-                 else "sampled at the measured frequencies: measured data cannot be certified")
+        if certifiable(spec):
+            offer = "sampled, not certified: --certify proves it over the whole box"
+        elif spec.measured:
+            offer = "sampled at the measured frequencies: measured data cannot be certified"
+        else:
+            offer = "sampled, not certified: the certifier does not cover sampled loops"
         return f"VERIFIED on {sampled} (dense range + closed-loop stability; {offer})"
     return f"NOT VERIFIED on {sampled} (dense range + closed-loop stability)"
 
@@ -288,7 +300,7 @@ def format_solve(spec: Spec, result) -> str:
     if result.report.verdict_level == "sampled" and cert is not None:  # --certify ran and did not decide
         level = f"verified on sampled members (not certified: the certificate is {cert.status.upper()})"
     elif result.report.verdict_level == "sampled" and not certifiable(spec):
-        level = "verified on sampled members (measured data: certification covers rational and delayed models only)"
+        level = f"verified on sampled members ({_not_certifiable(spec)})"
     lines.append(f"verdict level: {level} (status {result.status})")
     lines.append(f"solve time {result.solve_seconds:.2f} s, {len(result.rounds)} rounds, "
                  f"last NLP {result.nlp.get('variables', 0)} variables x {result.nlp.get('constraints', 0)} "

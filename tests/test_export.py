@@ -213,3 +213,13 @@ def test_a_continuous_result_is_discretized_after_the_fact_and_says_so():
     assert set(out) == {"Gc", "H"}
     assert all(not c.verified for c in out.values())
     assert "not this sampled one" in export(spec, spec.reference_designs["hand"], "c", sampling_time=1e-3)
+
+
+def test_a_fixed_block_outside_the_loop_is_not_exported():
+    """QFT Toolbox Example 12's ``V: z/z`` routes a disturbance through the hold; only G runs."""
+    spec = qftopt.load_spec("specs/digital/qft-toolbox-ex12-3ms.yaml")
+    design = spec.reference_designs["published"]   # G(z) = 4721(z − 0.9)/(z − 0.212), qftex12.m
+    out = json.loads(export(spec, design, "json"))["controllers"]
+    assert list(out) == ["G"]
+    np.testing.assert_allclose(out["G"]["b"], [4721, -4721 * 0.9], rtol=1e-12)
+    np.testing.assert_allclose(out["G"]["a"], [1, -0.212], rtol=1e-12)

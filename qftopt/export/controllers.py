@@ -23,6 +23,7 @@ import numpy as np
 from qftopt.errors import SpecError
 from qftopt.evaluate.hold import z_coefficients
 from qftopt.evaluate.response import transfer_functions
+from qftopt.expressions import expr as ex
 from qftopt.spec import members as mem
 
 
@@ -124,6 +125,8 @@ def _sampled(spec, design: dict) -> dict:
     forms = transfer_functions(spec, nominal, design, loop.controller_w, plane="w")
     out = {}
     for name, d in loop.controllers.items():
+        if not _runs_in_the_loop(spec, name):
+            continue
         k, zeros, poles = forms[name].member(0)
         try:
             b, a = z_coefficients(k, zeros, poles, T)
@@ -134,6 +137,18 @@ def _sampled(spec, design: dict) -> dict:
                  f"{loop.computation_delay} sampling instants after e[k] is sampled",) if loop.computation_delay else ()
         out[name] = DiscreteController(name, T, b, a, d.describe(), True, notes)
     return out
+
+
+def _runs_in_the_loop(spec, name: str) -> bool:
+    """A controller block to implement: one with tunables, or a fixed discrete block in ``loop.L``
+    (a fixed block elsewhere, such as a discrete unit that routes a disturbance through the hold,
+    describes the plant's side)."""
+    from qftopt.spec.sampled import reached
+
+    if reached(spec, spec.blocks[name]) & set(spec.tunables):
+        return True
+    text = spec.loop_text.get("L")
+    return text is not None and name in reached(spec, ex.parse(text))
 
 
 def _after_the_fact(spec, design: dict, T: float, method: str, prewarp: float | None) -> dict:

@@ -1,7 +1,7 @@
 """Zero-order-hold equivalents in the w-plane (qftopt/evaluate/hold.py) against independent references.
 
 - python-control: ``sample_system(ss(P), T, method='zoh')`` (scipy's ``cont2discrete`` on a
-  state-space model), evaluated at ``z = e^{jωT}``;
+  state-space model) and ``c2d(tf(P), T, 'zoh')``, evaluated at ``z = e^{jωT}``;
 - mpmath at 50 digits (its own ``expm`` and solve) for a stiff member sampled fast;
 - closed forms: ``ZOH{1/s²} = T²(z + 1)/(2(z − 1)²)``, ``ZOH{a/(s + a)} = (1 − e^{−aT})/(z − e^{−aT})``;
 - a delay that is not a whole number of samples (the modified z-transform): the sampled
@@ -49,6 +49,19 @@ def test_matches_python_control_state_space_sampling(plant, T):
     expected = np.array([complex(np.squeeze(ref(np.exp(1j * w * T)))) for w in omega])
     got = on_circle(wf, omega, T)
     np.testing.assert_allclose(got, expected, rtol=1e-8, atol=0)
+
+
+@pytest.mark.parametrize("plant", [PLANTS[0], PLANTS[2], PLANTS[3], PLANTS[5]])
+def test_matches_c2d_of_the_transfer_function(plant):
+    """``control.c2d(tf, T, 'zoh')`` samples the transfer function's own realization: a second,
+    independent path to the same discrete plant."""
+    k, z, p = plant
+    T = 2e-3
+    wf = form(k, z, p, T)
+    ref = control.c2d(control.tf(k * np.poly(z) if z else [k], np.poly(p)), T, method="zoh")
+    omega = np.logspace(-2, np.log10(0.99 * np.pi / T), 40)
+    expected = np.array([complex(np.squeeze(ref(np.exp(1j * w * T)))) for w in omega])
+    np.testing.assert_allclose(on_circle(wf, omega, T), expected, rtol=1e-8, atol=0)
 
 
 def test_poles_are_the_mapped_continuous_poles_exactly():

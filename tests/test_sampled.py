@@ -127,6 +127,20 @@ def test_the_screenings_batched_responses_are_the_sampled_loops():
         np.testing.assert_allclose(row, want, rtol=1e-12)
 
 
+def test_members_at_their_own_frequencies_are_each_member_alone():
+    """The worst-case search evaluates each member at its own points: batched, bit for bit the same."""
+    from qftopt.evaluate import discrete
+    from qftopt.evaluate.hold import warp
+
+    spec = qftopt.load_spec(paper(1e-3))
+    fam = mem.concat([mem.design_members(spec), mem.random_members(spec, 20, 3)])
+    s = 1j * warp(np.random.default_rng(0).uniform(0.1, 3000, size=(len(fam), 7)), 1e-3)
+    for name in spec.sampled.held:
+        forms = discrete.held_forms(spec, name, fam.values)
+        alone = np.array([forms.take([i])(s[i])[0] for i in range(len(forms))])
+        np.testing.assert_array_equal(discrete._per_member(forms, s), alone)
+
+
 def test_a_range_above_nyquist_names_its_key():
     with pytest.raises(SpecError, match=r"specs\[0\]\.omega\.max: .*Nyquist frequency π/T = 314\.159"):
         qftopt.load_spec(paper(0.01))

@@ -230,10 +230,20 @@ def _text(node) -> str:
 
 
 def _per_member(forms: Zpk, s: np.ndarray) -> np.ndarray:
-    """Each member's form at its own points (rows of ``s``)."""
+    """Each member's form at its own points (rows of ``s``): the members that have the same roots
+    at once, each factor in the order that evaluating the member alone takes."""
+    from qftopt.expressions.zpk import _fold_complex
+
+    s = np.asarray(s, dtype=complex)
     out = np.empty(s.shape, dtype=complex)
-    for i in range(len(forms)):
-        out[i] = forms.take([i])(s[i])[0]
+    for rows, zeros, poles in forms.groups():
+        at = s[rows]
+        acc = np.empty(at.shape, dtype=complex)
+        acc[:] = forms.k[rows, None]
+        if forms.delay[rows].any():
+            acc *= np.exp(-forms.delay[rows, None] * at)
+        with np.errstate(all="ignore"):
+            out[rows] = _fold_complex(acc, zeros, poles, at)
     return out
 
 

@@ -721,6 +721,20 @@ def _solve_settings(data: Any) -> dict:
     return out
 
 
+DEFAULT_DEGREE_FRACTION = 1e-3
+"""Default stability degree: this fraction of the lowest frequency any spec constrains."""
+
+
+def stability_degree(spec: "Spec") -> float:
+    """The stability degree a solve asks of every closed-loop pole (1/s): the spec's
+    ``solve.stability_degree``, or :data:`DEFAULT_DEGREE_FRACTION` times the lowest frequency of
+    any spec range."""
+    given = spec.solve.get("stability_degree")
+    if given is not None:
+        return float(given)
+    return DEFAULT_DEGREE_FRACTION * min(item.omega.min for item in spec.specs)
+
+
 def _parameters(data: Any, scenario_data: Any) -> tuple[dict, dict]:
     if not isinstance(data, Mapping) or not data:
         raise SpecError(f"expected a non-empty mapping of parameter name → value, got {_typename(data)}",

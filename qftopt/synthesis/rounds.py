@@ -36,7 +36,7 @@ from qftopt.kinds import kind_of
 from qftopt.synthesis.nlp import SampleSet, Scaling, SpecModel
 from qftopt.synthesis.nlp_stability import ROW_FLOOR, StabilityModel, StabilitySet, maximize_degree
 from qftopt.synthesis import nyquist_rows, nyquist_start
-from qftopt.spec.format import MEASURED_KEY, CheckSettings, Spec, load_spec
+from qftopt.spec.format import DEFAULT_DEGREE_FRACTION, MEASURED_KEY, CheckSettings, Spec, load_spec
 from qftopt.common.threads import single_blas_thread
 
 WARM_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-8,
@@ -96,10 +96,6 @@ budget (s). A proof on fewer samples is as much a proof, and each box costs less
 
 GLOBAL_KEEP = 3
 """Local optima of the global phase's reduced problem that start the full problem."""
-
-DEFAULT_DEGREE_FRACTION = 1e-3
-"""Default stability degree: this fraction of the lowest frequency any spec constrains."""
-
 
 @dataclass
 class SolveOptions:

@@ -146,6 +146,32 @@ def test_argument_count_resolves_lightly_damped_pairs_by_local_refinement(monkey
     assert not coarse.stability.nyquist_agrees
 
 
+COINCIDENT = {
+    # Two lightly damped pole pairs (zeta = 0.003) at 1.1 and 1.13-1.18 rad/s, both inside one
+    # interval of the sweep (10 points/decade from 1e-3 rad/s: 1 to 1.259 rad/s): their -pi and
+    # -pi read as one wrapped step near 0 unless the intervals near lightly damped roots are
+    # subdivided. All poles are stable.
+    "parameters": {"w2": {"min": 1.13, "max": 1.18}},
+    "tunables": {"Kc": {"min": 0.1, "max": 2}},
+    "blocks": {"T": "Kc*(s + 1)/((s**2 + 0.0066*s + 1.21)*(s**2 + 0.006*w2*s + w2**2)*(s + 2))"},
+    "specs": [{"name": "peak", "kind": "upper", "expr": "T", "bound": 1e6,
+               "omega": {"min": 0.01, "max": 100}}],
+    "objective": "Kc",
+    "check": {"random_members": 50, "worst_case_search": False, "instability_search": False},
+}
+
+
+def test_argument_count_resolves_two_lightly_damped_pairs_in_one_sweep_step(monkeypatch):
+    stability = importlib.import_module("qftopt.verify.stability")
+    r = qftopt.check(COINCIDENT, {"Kc": 1.0})
+    assert r.stable and r.stability.nyquist_skipped == 0
+    assert r.stability.nyquist_agrees and not r.stability.disagreements
+    # without the subdivision near lightly damped roots, members miscount by a full turn
+    monkeypatch.setattr(stability, "HIDDEN_DAMPING", 0.0)
+    blind = qftopt.check(COINCIDENT, {"Kc": 1.0})
+    assert not blind.stability.nyquist_agrees
+
+
 def test_a_failed_check_leaves_no_margin_work_running(paper_spec, monkeypatch):
     # The loop margins run in a background thread beside the check; when the check raises,
     # the margin job is cancelled or waited for, so nothing of a failed check runs on (or

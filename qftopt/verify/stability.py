@@ -39,6 +39,12 @@ REFINE_LEVELS = 3
 """Subdivision levels (10 → 100 → 1000 → 10 000 points per decade locally); the steps of the
 last level are taken as resolved."""
 
+HIDDEN_DAMPING = 0.05
+"""A root of damping ratio below this turns the phase by nearly ±π within a few per cent of its
+natural frequency: two of them in one sweep interval can hide a full turn (two −π read as one
+wrapped step near 0), so every interval within one interval's width of such a root is
+subdivided like a step of π/4 or more, at every level."""
+
 AXIS_RTOL = 1e-10
 """A root with ``|Re| ≤ AXIS_RTOL·max(|root|, 1)`` is on the imaginary axis (marginal)."""
 
@@ -194,7 +200,7 @@ def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> 
             def evaluate(rows, w, members=members, name=name):
                 return frequency_response(spec, members.take(rows), design, {name: nodes[name]}, w)[name]
 
-            delta = _phase_change(evaluate, omega, f)
+            delta = _phase_change(evaluate, omega, f, _resonances(tfs[name].take(part[mine])))
             count_freq[name][part[mine]] = _count(f, omega, delta, k_origin[name][part[mine]])
     for name in tfs:
         differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & todo[name])
@@ -213,22 +219,46 @@ def _wrapped_steps(phase: np.ndarray) -> np.ndarray:
     return (np.diff(phase, axis=-1) + np.pi) % (2 * np.pi) - np.pi
 
 
-def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
+def _resonances(tf: Zpk) -> np.ndarray:
+    """``log10`` of the natural frequencies of each member's roots (zeros and poles) of damping
+    ratio below :data:`HIDDEN_DAMPING`; ``nan`` for the others."""
+    roots = np.concatenate([tf.zeros, tf.poles], axis=1)
+    mag = np.abs(roots)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        light = (mag > 0) & (np.abs(roots.real) < HIDDEN_DAMPING * mag)  # nan → False
+        return np.where(light, np.log10(np.where(light, mag, 1.0)), np.nan)
+
+
+def _near(resonances: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether a row's lightly damped root lies within one interval width of ``[a, b]``
+    (``log10 ω``; ``resonances`` one row per interval)."""
+    if resonances.shape[1] == 0:
+        return np.zeros(a.shape, dtype=bool)
+    width = (b - a)[..., None]
+    r = resonances.reshape(resonances.shape[:1] + (1,) * (a.ndim - 1) + resonances.shape[1:])
+    return ((r >= a[..., None] - width) & (r <= b[..., None] + width)).any(axis=-1)
+
+
+def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray, resonances: np.ndarray | None = None) -> np.ndarray:
     """Total phase change (rad) of each row of ``f`` along ``omega``, resolved locally.
 
     ``evaluate(rows, w)`` gives the function of the rows ``rows`` at their own frequencies
     ``w`` (shape ``(len(rows), points)``).
 
     Each step of the sweep is read as the wrapped increment; a step of π/4 or more may hide
-    a full turn, so its interval is split into :data:`SUBDIVISIONS` (log-spaced, evaluated at
-    each member's own frequencies) and its increment replaced by the sum of the parts,
-    recursively for :data:`REFINE_LEVELS` levels.
+    a full turn, and so may a step near a lightly damped root (``resonances``, per row, from
+    :func:`_resonances`), so its interval is split into :data:`SUBDIVISIONS` (log-spaced,
+    evaluated at each member's own frequencies) and its increment replaced by the sum of the
+    parts, recursively for :data:`REFINE_LEVELS` levels.
     """
+    if resonances is None:
+        resonances = np.full((len(f), 0), np.nan)
     steps = _wrapped_steps(np.angle(f))
-    coarse = np.abs(steps) >= np.pi / 4
+    logw = np.log10(omega)
+    coarse = (np.abs(steps) >= np.pi / 4) | _near(resonances, np.broadcast_to(logw[:-1], steps.shape),
+                                                   np.broadcast_to(logw[1:], steps.shape))
     delta = np.where(coarse, 0.0, steps).sum(axis=1)
     rows, cols = np.nonzero(coarse)
-    logw = np.log10(omega)
     a, b = logw[cols], logw[cols + 1]
     fa, fb = f[rows, cols], f[rows, cols + 1]
     t = np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[1:-1]
@@ -244,10 +274,11 @@ def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
         seq = np.concatenate([fa[:, None], inner, fb[:, None]], axis=1)
         parts = _wrapped_steps(np.angle(seq))
         last = level == REFINE_LEVELS - 1
-        coarse = np.zeros_like(parts, dtype=bool) if last else np.abs(parts) >= np.pi / 4
+        edges = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[None, :]
+        coarse = np.zeros_like(parts, dtype=bool) if last else (
+            (np.abs(parts) >= np.pi / 4) | _near(resonances[rows], edges[:, :-1], edges[:, 1:]))
         np.add.at(delta, rows, np.where(coarse, 0.0, parts).sum(axis=1))
         r, j = np.nonzero(coarse)
-        edges = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[None, :]
         a, b = edges[r, j], edges[r, j + 1]
         fa, fb = seq[r, j], seq[r, j + 1]
         rows = rows[r]

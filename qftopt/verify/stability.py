@@ -26,7 +26,7 @@ from qftopt.errors import SpecError
 from qftopt.expressions.zpk import NotRational, Zpk
 from qftopt.spec.members import Family
 from qftopt.evaluate.response import frequency_response, transfer_functions
-from qftopt.spec.format import Spec
+from qftopt.spec.format import Spec, stability_degree
 from qftopt.verify.margins import _Rows
 
 SWEEP_PPD = 10
@@ -62,6 +62,9 @@ NYQUIST_PPD = 20
 NYQUIST_MAX_POINTS = 200_000
 """The delay's linear spacing is capped at this many points (``ω_max·tau ≤ 80 000 rad``)."""
 
+LOW_DAMPING = 0.01
+"""A stable closed-loop pole with a damping ratio ``−Re λ/|λ|`` below this is warned of."""
+
 
 @dataclass
 class StabilityResult:
@@ -93,6 +96,20 @@ class StabilityResult:
         Of ``unstable_count``, the members whose stability the criterion cannot decide (for
         measured data: the data end before the loop rolls off, or are too sparse), listed
         first in ``unstable_members`` with ``undecided`` saying why and what to measure.
+    stability_degree : float
+        The smallest distance of any closed-loop pole from the imaginary axis over the members,
+        ``−max_real_pole`` (1/s; negative when a member is unstable).
+    degree_asked : float
+        The stability degree a solve asks for (:func:`qftopt.spec.format.stability_degree`, 1/s):
+        a stable pole right of ``−degree_asked`` lies within it of the axis.
+    least_damped : dict or None
+        The closed-loop pole with the smallest damping ratio over the members (:func:`damping`
+        gives its keys); ``None`` without a finite pole list (a delayed or measured loop).
+    warnings : list of dict
+        Stable members with a closed-loop pole of damping ratio below :data:`LOW_DAMPING`
+        (``kind: "low damping"``) or within ``degree_asked`` of the axis (``kind: "near the
+        axis"``): ``members`` (how many), ``threshold`` and the worst pole's :func:`damping`
+        keys.
     """
 
     stable: bool
@@ -106,6 +123,10 @@ class StabilityResult:
     nyquist_skipped: int = 0
     method: str = "poles"
     undecided_count: int = 0
+    stability_degree: float = float("inf")
+    degree_asked: float = 0.0
+    least_damped: dict | None = None
+    warnings: list = field(default_factory=list)
 
 
 def _on_axis(roots: np.ndarray) -> np.ndarray:
@@ -151,7 +172,60 @@ def check_stability(spec: Spec, family: Family, design: dict, nodes: dict, descr
         _nyquist(spec, family, design, nodes, tfs, result, describe)
     result.unstable_count = int(bad_any.sum())
     result.stable = not bad_any.any()
+    result.stability_degree = -result.max_real_pole
+    result.degree_asked = stability_degree(spec)
+    _damping_warnings(tfs, describe, result, bad_any)
     return result
+
+
+def damping(pole: complex, member: dict, function: str) -> dict:
+    """One closed-loop pole as the report gives it.
+
+    Returns
+    -------
+    dict
+        ``member``, ``function``, ``pole_real`` (1/s), ``pole_imag`` (rad/s, ``≥ 0``: the upper
+        one of a pair), ``damping_ratio`` (``−Re λ/|λ|``) and ``natural_frequency`` (``|λ|``, rad/s).
+    """
+    return {"member": member, "function": function, "pole_real": float(pole.real), "pole_imag": abs(float(pole.imag)),
+            "damping_ratio": float(-pole.real / abs(pole)) if pole != 0 else float("nan"),
+            "natural_frequency": float(abs(pole))}
+
+
+def _damping_warnings(tfs: dict, describe, result: StabilityResult, unstable: np.ndarray) -> None:
+    """The least damped pole over every member and function, and the warnings of the stable
+    members (a pole of damping ratio below :data:`LOW_DAMPING`, or right of ``−degree_asked``)."""
+    least, worst = None, {"low damping": None, "near the axis": None}  # (score, member, function, pole)
+    hit = {kind: np.zeros(len(unstable), dtype=bool) for kind in worst}
+    for name, tf in tfs.items():
+        poles = tf.poles
+        if not poles.shape[1]:
+            continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zeta = -poles.real / np.abs(poles)  # nan for padding and a pole at 0
+        stable = (poles.real < 0) & ~unstable[:, None]  # nan → False
+        masks = {"low damping": stable & (zeta < LOW_DAMPING), "near the axis": stable & (poles.real > -result.degree_asked)}
+        least = _lowest(least, zeta, np.isfinite(zeta), name, poles)
+        for kind, mask in masks.items():
+            hit[kind] |= mask.any(axis=1)
+            worst[kind] = _lowest(worst[kind], zeta if kind == "low damping" else -poles.real, mask, name, poles)
+    if least is not None:
+        result.least_damped = damping(least[3], describe(least[1]), least[2])
+    for kind, threshold in (("low damping", LOW_DAMPING), ("near the axis", result.degree_asked)):
+        if worst[kind] is not None:
+            _, i, name, pole = worst[kind]
+            result.warnings.append(dict(kind=kind, members=int(hit[kind].sum()), threshold=float(threshold),
+                                        **damping(pole, describe(i), name)))
+
+
+def _lowest(best, score: np.ndarray, mask: np.ndarray, name: str, poles: np.ndarray):
+    """``best`` or the pole of lowest ``score`` where ``mask``, as ``(score, member, function, pole)``."""
+    if not mask.any():
+        return best
+    i, j = np.unravel_index(int(np.argmin(np.where(mask, score, np.inf))), score.shape)
+    if best is not None and not score[i, j] < best[0]:
+        return best
+    return float(score[i, j]), int(i), name, complex(poles[i, j])
 
 
 def _sweep_span(tfs: dict) -> tuple[float, float]:

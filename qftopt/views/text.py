@@ -115,6 +115,7 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
             else:
                 what = f"{u['rhp_zeros']} zeros of 1 + L in the right half plane"
             lines.append(f"    {u['function']}: {what} for {format_member(spec, u['member'])}")
+    lines.extend(damping_lines(spec, st))
     search = getattr(report, "instability_search", None) or {}
     if search.get("searched"):
         found = (f"{search['unstable_found']} unstable members found (judged above)" if search["unstable_found"]
@@ -148,6 +149,33 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
                      + report.verdict_summary.split(": ", 1)[-1])
     lines.append(f"  verdict: {verdict_line(report)}")
     return "\n".join(lines)
+
+
+def format_pole(pole: dict) -> str:
+    """A closed-loop pole (:func:`qftopt.verify.stability.damping`) as ``−0.0001 ± 850.3j 1/s
+    (damping ratio 1.1e-07, natural frequency 850.3 rad/s)``."""
+    where = f"{pole['pole_real']:.4g} ± {pole['pole_imag']:.4g}j" if pole["pole_imag"] else f"{pole['pole_real']:.4g}"
+    return (f"{where} 1/s (damping ratio {pole['damping_ratio']:.3g}, natural frequency "
+            f"{pole['natural_frequency']:.4g} rad/s)")
+
+
+def damping_lines(spec: Spec, st) -> list:
+    """The least damped closed-loop pole, the stability degree, and the warnings of nearly
+    undamped or nearly marginal stable members (:class:`~qftopt.verify.stability.StabilityResult`)."""
+    if st.least_damped is None:
+        return []
+    least = st.least_damped
+    lines = [f"  least damped closed-loop pole {format_pole(least)} in {least['function']} for "
+             f"{format_member(spec, least['member'])}; stability degree {st.stability_degree:.4g} 1/s"]
+    for w in st.warnings:
+        if w["kind"] == "low damping":
+            what = f"a closed-loop pole with damping ratio below {w['threshold']:g}"
+        else:
+            what = (f"a closed-loop pole within the stability degree {w['threshold']:.4g} 1/s of the imaginary axis "
+                    "(solve.stability_degree, or 1e-3 times the lowest spec frequency)")
+        lines.append(f"  WARNING: {w['members']} stable members have {what}; the worst: {format_pole(w)} in "
+                     f"{w['function']} for {format_member(spec, w['member'])}")
+    return lines
 
 
 _LEVELS = {"certified": "certified (a proof over the whole parameter box and frequency range)",

@@ -419,7 +419,7 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         instability = InstabilitySearch(reason="off (check.instability_search)")
         if getattr(settings, "instability_search", True):
             forms = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
-            instability = search_instability(spec, family, design, closed_loops, forms)
+            instability = search_instability(spec, family, design, closed_loops, forms, seed=settings.seed)
             if instability.members:
                 extra = mem.concat(instability.members)
                 dense.add(extra, offset=len(family))

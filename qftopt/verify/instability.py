@@ -1,12 +1,33 @@
-"""Instability search: the least stable member of the continuous box, near the sampled ones.
+"""Instability search: an unstable member of the continuous box that the sampled ones miss.
 
-Sampled members can miss a small unstable region of the parameter box (two lightly damped
-modes that coalesce, ``specs/flexible_pocket.yaml``: unstable on 1.8e-4 of its box, away from
-every vertex). From the :data:`STARTS` least stable sampled members, a bounded local search
-(L-BFGS-B over the members' unit coordinates, forward-difference gradients evaluated in one
-batched call per iterate) maximizes the largest real part of the exact closed-loop poles
-(:func:`qftopt.evaluate.response.transfer_functions`). The members it ends on with a pole at
-``Re ≥ 0`` are returned, for the stability check to judge and report like any other member.
+Sampled members can miss a small unstable region of the parameter box: two lightly damped
+modes that coalesce (``specs/flexible_pocket.yaml``: unstable on 1.8e-4 of its box, away from
+every vertex), or two modes whose frequencies coincide where a gain is largest (coupling
+splits their real parts, flutter-like). The search is a batched local ascent in the members'
+unit coordinates, started from
+
+- the :data:`LEAST_STABLE` least stable sampled members by the spectral abscissa (the largest
+  real part of any exact closed-loop pole, :func:`abscissa`), ascending it;
+- the :data:`LEAST_STABLE` sampled members nearest a crossing by :func:`coalescence`, and a
+  scrambled Sobol' set (:data:`SOBOL_POINTS` per scenario, seeded with the check's seed),
+  ascending that surrogate.
+
+The spectral abscissa is not smooth where roots collide, and it is flat where two modes
+approach each other at equal real parts, so it cannot lead a local search to a pocket where
+modes coincide. :func:`coalescence` is minus the logarithm of the normalized Hurwitz
+determinant ``H_{n-1}`` (Orlando's formula, ``|H_{n-1}| = |a_0|^{n-1}·∏_{i<j}|λ_i + λ_j|``):
+it grows as a lightly damped pair nears the axis *and* as two modes near each other in
+frequency, and it is infinite where a complex pair crosses the axis.
+
+Each iterate is one batched evaluation of the exact closed-loop poles
+(:func:`qftopt.evaluate.response.transfer_functions`) for every live start: a few step lengths
+along the projected gradient, each with its forward differences. The step lengths come from
+the estimated distance to the stability boundary (``1/|∇ψ|`` for the surrogate ``ψ = −log h``,
+``−α/|∇α|`` for the abscissa ``α``; the Newton step on ``h`` or on ``α``); a start whose
+estimate exceeds the box (:data:`REACH`) or that stops improving is dropped, and every
+:data:`HALVING` iterates only the half nearest a crossing go on. The search stops at the first
+evaluation with a pole at ``Re ≥ 0``; those members are returned for the stability check to
+judge and report like any other.
 
 Closed loops with a delay (no finite pole list) and specs over measured data are not
 searched: the Nyquist count judges their sampled members only.
@@ -17,7 +38,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.spatial import cKDTree
+from scipy.stats import qmc
 
 from qftopt.errors import SpecError
 from qftopt.evaluate.response import transfer_functions
@@ -26,14 +48,36 @@ from qftopt.spec import members as mem
 from qftopt.spec.members import Family
 from qftopt.spec.format import Spec
 
-STARTS = 2
-"""Least stable sampled members the search starts from."""
+LEAST_STABLE = 2
+"""Sampled members the search starts from, by the abscissa and again by the surrogate."""
 
-ITERATIONS = 25
-"""L-BFGS-B iterations per start at most."""
+NEAREST = 4
+"""Sampled members the search starts from, nearest a crossing by their neighbours' surrogate."""
+
+NEIGHBOURS = 8
+"""Nearest sampled members that estimate a member's distance to a crossing."""
+
+SOBOL_POINTS = 16
+"""Scrambled Sobol' starts per scenario (a power of 2 keeps the set balanced)."""
+
+ITERATIONS = 16
+"""Batched evaluations after the starts', at most."""
+
+HALVING = 2
+"""Every this many iterates, only the half of the live starts nearest a crossing go on."""
+
+REACH = 1.0
+"""A start whose estimated distance to the stability boundary exceeds this (unit box
+coordinates: the width of the box) is dropped."""
+
+STEPS = (0.25, 1.0, 2.0)
+"""Trial step lengths, in estimated distances to the boundary (2: past it, into the pocket)."""
 
 STEP = 1e-6
 """Forward-difference step in unit box coordinates."""
+
+SEPARATION = 0.15
+"""Sampled starts are at least this far apart (unit box coordinates, largest coordinate)."""
 
 DISTINCT = 1e-4
 """Members the search ends on closer than this (unit box coordinates) count as one."""
@@ -51,16 +95,24 @@ class InstabilitySearch:
     searched : bool
         Whether it ran (``reason`` says why not).
     starts : int
-        Sampled members it started from.
+        Starts of the local ascent: least stable sampled members and Sobol' points.
+    sobol_points : int
+        Of ``starts``, the scrambled Sobol' points (all scenarios).
+    evaluated : int
+        Members it evaluated (starts, trial steps and their forward differences).
     max_real_pole : float
         The largest closed-loop pole real part it reached (1/s); ``-inf`` if it did not run.
     unstable_found : int
         Members it found with a pole at ``Re ≥ 0`` (added to the checked members).
     reason : str
+    members : list of Family
+        The unstable members found, one-member families (not in :meth:`to_dict`).
     """
 
     searched: bool = False
     starts: int = 0
+    sobol_points: int = 0
+    evaluated: int = 0
     max_real_pole: float = float("-inf")
     unstable_found: int = 0
     reason: str = ""
@@ -68,12 +120,25 @@ class InstabilitySearch:
 
     def to_dict(self) -> dict:
         """Plain data (the ``instability_search`` of the JSON report), without the members."""
-        return {"searched": self.searched, "starts": self.starts, "max_real_pole": self.max_real_pole,
+        return {"searched": self.searched, "starts": self.starts, "sobol_points": self.sobol_points,
+                "evaluated": self.evaluated, "max_real_pole": self.max_real_pole,
                 "unstable_found": self.unstable_found, "reason": self.reason}
 
 
-def max_real_parts(tfs: dict, n: int) -> np.ndarray:
-    """Per member, the largest real part of any pole of the exact forms ``tfs`` (1/s)."""
+def abscissa(tfs: dict, n: int) -> np.ndarray:
+    """Per member, the largest real part of any pole of the exact forms ``tfs`` (1/s).
+
+    Parameters
+    ----------
+    tfs : dict
+        Name → :class:`~qftopt.expressions.zpk.Zpk` of ``n`` members (``nan``-padded poles).
+    n : int
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n,)``; ``-inf`` for a member without poles.
+    """
     out = np.full(n, -np.inf)
     for tf in tfs.values():
         poles = tf.poles
@@ -83,15 +148,115 @@ def max_real_parts(tfs: dict, n: int) -> np.ndarray:
     return out
 
 
-def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tfs: dict) -> InstabilitySearch:
-    """Search the continuous box for an unstable member, from the least stable of ``family``.
+def coalescence(tfs: dict, n: int) -> np.ndarray:
+    """Per member, how near a pair of poles is to crossing the axis: ``−Σ_{i<j} log(|λ_i + λ_j| /
+    (|λ_i| + |λ_j|))`` over each function's poles, the largest over the functions.
+
+    By Orlando's formula (F. R. Gantmacher, *The Theory of Matrices*, vol. 2, ch. XV §7) the
+    Hurwitz determinant of order ``n − 1`` of a polynomial with roots ``λ`` is
+    ``±a_0^{n-1}·∏_{i<j}(λ_i + λ_j)``: a polynomial in the coefficients, smooth where roots
+    collide, zero exactly where two roots are ``λ_i = −λ_j`` (a complex pair on the axis). The
+    normalizer ``∏(|λ_i| + |λ_j|)`` makes it dimensionless. A pair ``λ, λ̄`` contributes
+    ``−log ζ`` (its damping ratio), and two modes ``λ_i``, ``λ_j`` contribute a term that grows
+    as their frequencies meet near the axis. Pairs with a padding ``nan`` contribute nothing.
 
     Parameters
     ----------
+    tfs : dict
+        Name → :class:`~qftopt.expressions.zpk.Zpk` of ``n`` members.
+    n : int
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n,)``, ``≥ 0``; ``inf`` where a pair sums to zero; ``-inf`` without poles.
+    """
+    out = np.full(n, -np.inf)
+    for tf in tfs.values():
+        poles = tf.poles
+        if poles.shape[1] < 2:
+            continue
+        i, j = np.triu_indices(poles.shape[1], 1)
+        a, b = poles[:, i], poles[:, j]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            terms = -np.log(np.abs(a + b) / (np.abs(a) + np.abs(b)))
+        out = np.maximum(out, np.where(np.isnan(terms), 0.0, terms).sum(axis=1))
+    return out
+
+
+def _spread_best(u: np.ndarray, scenario: np.ndarray, value: np.ndarray, count: int) -> list:
+    """Up to ``count`` indices of the largest finite ``value``, at least :data:`SEPARATION` apart
+    within a scenario, best first."""
+    chosen: list = []
+    for i in np.argsort(-value, kind="stable"):
+        if not np.isfinite(value[i]) or len(chosen) == count:
+            break
+        if all(scenario[j] != scenario[i] or np.max(np.abs(u[i] - u[j])) > SEPARATION for j in chosen):
+            chosen.append(int(i))
+    return chosen
+
+
+def _nearest_crossing(u: np.ndarray, scenario: np.ndarray, value: np.ndarray, linear: bool = False) -> np.ndarray:
+    """Per sampled member, the distance to a crossing estimated from its neighbours alone.
+
+    ``slope`` is the steepest rise of ``value`` to a member from its :data:`NEIGHBOURS` nearest
+    members of the same scenario (unit box coordinates); the distance is ``1/slope`` for the
+    surrogate (``value = −log h``), ``−value/slope`` for the abscissa (``linear``), ``inf``
+    where no neighbour is lower."""
+    out = np.full(len(u), np.inf)
+    for name in np.unique(scenario):
+        rows = np.flatnonzero(scenario == name)
+        count = min(NEIGHBOURS + 1, len(rows))
+        if count < 2:
+            continue
+        dist, idx = cKDTree(u[rows]).query(u[rows], k=count)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rise = (value[rows][:, None] - value[rows][idx[:, 1:]]) / dist[:, 1:]
+        slope = np.max(np.where(np.isfinite(rise), rise, -np.inf), axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dist = (-value[rows] if linear else 1.0) / slope
+        out[rows] = np.where((slope > 0) & (dist > 0), dist, np.inf)
+    return out
+
+
+class _Evaluator:
+    """The abscissa and the surrogate of members given by unit coordinates and scenarios."""
+
+    def __init__(self, spec: Spec, design: dict, nodes: dict):
+        self.spec, self.design, self.nodes = spec, design, nodes
+        self.count = 0
+
+    def __call__(self, u: np.ndarray, scenario: np.ndarray) -> tuple:
+        self.count += len(u)
+        alpha, psi = np.full(len(u), -np.inf), np.full(len(u), -np.inf)
+        rows = [np.flatnonzero(scenario == name) for name in self.spec.scenario_names]
+        rows = [(name, r) for name, r in zip(self.spec.scenario_names, rows) if len(r)]
+        family = mem.concat([mem.from_unit(self.spec, name, u[r], ORIGIN) for name, r in rows])
+        try:
+            forms = transfer_functions(self.spec, family, self.design, self.nodes)
+        except (SpecError, NotRational, ZeroDivisionError, FloatingPointError):
+            return alpha, psi
+        order = np.concatenate([r for _, r in rows])
+        alpha[order], psi[order] = abscissa(forms, len(family)), coalescence(forms, len(family))
+        return alpha, psi
+
+
+def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tfs: dict,
+                       seed: int = 0) -> InstabilitySearch:
+    """Search the continuous box for an unstable member (see the module's description).
+
+    Parameters
+    ----------
+    spec : Spec
+    family : Family
+        The sampled members.
+    design : dict
     nodes : dict
         Closed-loop function name → expression (the functions the specs use).
     tfs : dict
         Their exact forms for ``family`` (``None`` for a delayed closed loop).
+    seed : int
+        Scrambling seed of the Sobol' starts.
 
     Returns
     -------
@@ -110,43 +275,114 @@ def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tf
         out.reason = "delayed closed loops: the Nyquist count judges the sampled members"
         return out
     rational = {name: tfs[name] for name in names}
-    sampled = max_real_parts(rational, len(family))
-    if np.any(sampled >= 0):
+    alpha0 = abscissa(rational, len(family))
+    if np.any(alpha0 >= 0):
         out.reason = "sampled members are already unstable"
         return out
-    order = np.argsort(-sampled, kind="stable")[:STARTS]
-    u_all = mem.unit_coordinates(spec, family)
-    k = u_all.shape[1]
-    sub = {name: nodes[name] for name in names}
-    out.searched, out.starts = True, len(order)
-    best = float(np.max(sampled[order]))
+    evaluate = _Evaluator(spec, design, {name: nodes[name] for name in names})
+    u0, s0 = mem.unit_coordinates(spec, family), family.scenario.astype(object)
+    by_alpha = _spread_best(u0, s0, alpha0, LEAST_STABLE)
+    near = _nearest_crossing(u0, s0, alpha0, linear=True)
+    by_alpha += _spread_best(u0, s0, np.where(np.isin(np.arange(len(u0)), by_alpha), -np.inf, -near), NEAREST)
+    psi0 = coalescence(rational, len(family))
+    by_psi = _spread_best(u0, s0, psi0, LEAST_STABLE)
+    near = _nearest_crossing(u0, s0, psi0)
+    by_psi += _spread_best(u0, s0, np.where(np.isin(np.arange(len(u0)), by_psi), -np.inf, -near), NEAREST)
+    k = u0.shape[1]
+    sobol = np.concatenate([qmc.Sobol(d=k, scramble=True, seed=seed + i).random(SOBOL_POINTS)
+                            for i in range(len(spec.scenario_names))])
+    x = np.concatenate([u0[by_alpha], u0[by_psi], sobol])
+    scenario = np.concatenate([s0[by_alpha], s0[by_psi],
+                               np.repeat(np.array(spec.scenario_names, dtype=object), SOBOL_POINTS)])
+    ascent = _Ascent(evaluate, x, scenario, surrogate=np.arange(len(x)) >= len(by_alpha))
+    ascent.run()
+    out.searched, out.starts, out.sobol_points = True, len(x), len(sobol)
+    out.evaluated = evaluate.count
+    out.max_real_pole = max(float(np.max(alpha0)), ascent.best)
     found: list = []
-    for i in order:
-        scenario = family.scenario[i]
-        scale = max(abs(float(sampled[i])), 1e-12)
-
-        def values(points: np.ndarray, scenario=scenario) -> np.ndarray:
-            fam = mem.from_unit(spec, scenario, points, ORIGIN)
-            try:
-                forms = transfer_functions(spec, fam, design, sub)
-            except (SpecError, NotRational, ZeroDivisionError, FloatingPointError):
-                return np.full(len(points), -np.inf)
-            return max_real_parts(forms, len(points))
-
-        def fun_and_grad(x, values=values, scale=scale):
-            steps = np.where(x + STEP <= 1.0, STEP, -STEP)  # stay inside the box
-            v = values(np.vstack([x, x + np.diag(steps)]))
-            v = np.where(np.isfinite(v), v, -1e6 * scale)
-            return float(-v[0] / scale), -(v[1:] - v[0]) / (steps * scale)
-
-        res = minimize(fun_and_grad, u_all[i], jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * k,
-                       options={"maxiter": ITERATIONS})
-        x = np.clip(res.x, 0.0, 1.0)
-        reached = float(values(x[None, :])[0])
-        best = max(best, reached)
-        if reached >= 0 and not any(s == scenario and np.allclose(x, y, rtol=0, atol=DISTINCT) for s, y in found):
-            found.append((scenario, x))
-            out.members.append(mem.from_unit(spec, scenario, x[None, :], ORIGIN))
-    out.max_real_pole = best
+    for name, u in ascent.unstable:
+        if not any(s == name and np.allclose(u, v, rtol=0, atol=DISTINCT) for s, v in found):
+            found.append((name, u))
+            out.members.append(mem.from_unit(spec, name, u[None, :], ORIGIN))
     out.unstable_found = len(out.members)
     return out
+
+
+class _Ascent:
+    """The batched ascent of every start at once (one evaluation per iterate).
+
+    Rows with ``surrogate`` ascend :func:`coalescence`, the others :func:`abscissa`.
+    """
+
+    def __init__(self, evaluate: _Evaluator, x: np.ndarray, scenario: np.ndarray, surrogate: np.ndarray):
+        self.evaluate, self.x, self.scenario, self.surrogate = evaluate, x.copy(), scenario, surrogate
+        self.best = float("-inf")
+        self.unstable: list = []  # (scenario, unit coordinates) of members with a pole at Re ≥ 0
+
+    def _measure(self, points: np.ndarray, rows: np.ndarray) -> tuple:
+        """Objective and forward-difference gradient at ``points`` (shape ``(rows, c, k)``)."""
+        m, c, k = points.shape
+        steps = np.where(points + STEP <= 1.0, STEP, -STEP)  # stay inside the box
+        batch = np.concatenate([points[:, :, None, :], points[:, :, None, :] + steps[:, :, :, None] * np.eye(k)],
+                               axis=2)
+        alpha, psi = self.evaluate(batch.reshape(-1, k), np.repeat(self.scenario[rows], c * (k + 1)))
+        alpha, psi = alpha.reshape(m, c, k + 1), psi.reshape(m, c, k + 1)
+        self._record(alpha, batch, rows)
+        f = np.where(self.surrogate[rows, None, None], psi, alpha)
+        f = np.where(np.isnan(f), -np.inf, f)
+        with np.errstate(invalid="ignore"):
+            grad = (f[:, :, 1:] - f[:, :, :1]) / steps
+        return f[:, :, 0], np.where(np.isfinite(grad), grad, 0.0)
+
+    def _record(self, alpha: np.ndarray, batch: np.ndarray, rows: np.ndarray) -> None:
+        """Keep the largest abscissa, and per row the most unstable point evaluated, if any."""
+        flat = alpha.reshape(len(rows), -1)
+        self.best = max(self.best, float(np.max(flat)) if flat.size else -np.inf)
+        pts = batch.reshape(len(rows), -1, batch.shape[-1])
+        for r in np.flatnonzero(np.max(flat, axis=1) >= 0):
+            self.unstable.append((self.scenario[rows[r]], np.clip(pts[r, int(np.argmax(flat[r]))], 0.0, 1.0)))
+
+    def _distance(self, f: np.ndarray, grad: np.ndarray, rows: np.ndarray) -> tuple:
+        """Projected ascent direction and the estimated distance to the stability boundary."""
+        x = self.x[rows]
+        free = ~(((x <= 0.0) & (grad < 0)) | ((x >= 1.0) & (grad > 0)))
+        d = np.where(free, grad, 0.0)
+        norm = np.linalg.norm(d, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dist = np.where(self.surrogate[rows], 1.0 / norm, -f / norm)
+            direction = d / norm[:, None]
+        return direction, np.where(np.isfinite(dist) & (dist > 0), dist, np.inf)
+
+    def run(self) -> None:
+        """Ascend until a pole at ``Re ≥ 0`` is found, no start is left, or :data:`ITERATIONS`."""
+        n = len(self.x)
+        rows = np.arange(n)
+        f, grad = self._measure(self.x[:, None, :], rows)
+        f, grad = f[:, 0], grad[:, 0]
+        scale = np.ones(n)
+        live = np.ones(n, dtype=bool)
+        factors = np.asarray(STEPS)
+        for it in range(ITERATIONS):
+            if self.unstable:
+                return
+            rows = np.flatnonzero(live)
+            direction, dist = self._distance(f[rows], grad[rows], rows)
+            keep = dist <= REACH
+            if it and it % HALVING == 0 and keep.sum() > 1:
+                order = np.argsort(np.where(keep, dist, np.inf), kind="stable")[: int(np.ceil(keep.sum() / 2))]
+                keep = np.isin(np.arange(len(rows)), order)
+            live[rows[~keep]] = False
+            rows, direction, dist = rows[keep], direction[keep], dist[keep]
+            if not len(rows):
+                return
+            lengths = np.minimum(dist * scale[rows], 0.5)[:, None] * factors
+            trial = np.clip(self.x[rows][:, None, :] + lengths[:, :, None] * direction[:, None, :], 0.0, 1.0)
+            ft, gt = self._measure(trial, rows)
+            j = np.argmax(ft, axis=1)
+            pick = np.arange(len(rows))
+            better = ft[pick, j] > f[rows]
+            self.x[rows] = np.where(better[:, None], trial[pick, j], self.x[rows])
+            grad[rows] = np.where(better[:, None], gt[pick, j], grad[rows])
+            f[rows] = np.where(better, ft[pick, j], f[rows])
+            scale[rows] = np.where(better, np.minimum(1.0, 2.0 * scale[rows]), scale[rows] / 16.0)
+            live[rows[scale[rows] < 1e-6]] = False

@@ -120,8 +120,9 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if search.get("searched"):
         found = (f"{search['unstable_found']} unstable members found (judged above)" if search["unstable_found"]
                  else "no unstable member found")
-        lines.append(f"  instability search from the {search['starts']} least stable sampled members: largest "
-                     f"closed-loop pole real part reached {search['max_real_pole']:.4g} 1/s; {found}")
+        lines.append(f"  instability search from {search['starts']} starts (the least stable sampled members and "
+                     f"{search['sobol_points']} scrambled Sobol' points), {search['evaluated']} members evaluated: "
+                     f"largest closed-loop pole real part reached {search['max_real_pole']:.4g} 1/s; {found}")
     elif search.get("reason") and spec.uncertain:
         lines.append(f"  instability search: not run ({search['reason']})")
     if method == "nyquist":

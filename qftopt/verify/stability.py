@@ -42,7 +42,7 @@ last level are taken as resolved."""
 HIDDEN_DAMPING = 0.05
 """A root of damping ratio below this turns the phase by nearly ±π within a few per cent of its
 natural frequency: two of them in one sweep interval can hide a full turn (two −π read as one
-wrapped step near 0), so every interval within one interval's width of such a root is
+wrapped step near 0), so an interval with two such roots within one interval's width of it is
 subdivided like a step of π/4 or more, at every level."""
 
 AXIS_RTOL = 1e-10
@@ -294,23 +294,26 @@ def _wrapped_steps(phase: np.ndarray) -> np.ndarray:
 
 
 def _resonances(tf: Zpk) -> np.ndarray:
-    """``log10`` of the natural frequencies of each member's roots (zeros and poles) of damping
-    ratio below :data:`HIDDEN_DAMPING`; ``nan`` for the others."""
+    """``log10`` of the natural frequencies of each member's roots (zeros and poles) in the upper
+    half plane of damping ratio below :data:`HIDDEN_DAMPING`, for members with two or more of
+    them (one alone turns the phase by at most π, which the π/4 rule sees); ``nan`` elsewhere."""
     roots = np.concatenate([tf.zeros, tf.poles], axis=1)
     mag = np.abs(roots)
     with np.errstate(divide="ignore", invalid="ignore"):
-        light = (mag > 0) & (np.abs(roots.real) < HIDDEN_DAMPING * mag)  # nan → False
+        light = (roots.imag > 0) & (np.abs(roots.real) < HIDDEN_DAMPING * mag)  # nan → False
+        light &= (light.sum(axis=1) >= 2)[:, None]
         return np.where(light, np.log10(np.where(light, mag, 1.0)), np.nan)
 
 
 def _near(resonances: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Whether a row's lightly damped root lies within one interval width of ``[a, b]``
-    (``log10 ω``; ``resonances`` one row per interval)."""
-    if resonances.shape[1] == 0:
-        return np.zeros(a.shape, dtype=bool)
-    width = (b - a)[..., None]
-    r = resonances.reshape(resonances.shape[:1] + (1,) * (a.ndim - 1) + resonances.shape[1:])
-    return ((r >= a[..., None] - width) & (r <= b[..., None] + width)).any(axis=-1)
+    """Whether two or more of a row's lightly damped roots lie within one interval width of
+    ``[a, b]`` (``log10 ω``, shape ``(rows, intervals)``; ``resonances`` one row per row of ``a``)."""
+    out = np.zeros(a.shape, dtype=bool)
+    rows = np.flatnonzero(np.isfinite(resonances).any(axis=1))
+    if len(rows):
+        r, lo, hi = resonances[rows][:, None, :], a[rows][..., None], b[rows][..., None]
+        out[rows] = ((r >= 2 * lo - hi) & (r <= 2 * hi - lo)).sum(axis=-1) >= 2
+    return out
 
 
 def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray, resonances: np.ndarray | None = None) -> np.ndarray:

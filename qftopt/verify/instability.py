@@ -7,10 +7,11 @@ splits their real parts, flutter-like). The search is a batched local ascent in 
 unit coordinates, started from
 
 - the :data:`LEAST_STABLE` least stable sampled members by the spectral abscissa (the largest
-  real part of any exact closed-loop pole, :func:`abscissa`), ascending it;
-- the :data:`LEAST_STABLE` sampled members nearest a crossing by :func:`coalescence`, and a
-  scrambled Sobol' set (:data:`SOBOL_POINTS` per scenario, seeded with the check's seed),
-  ascending that surrogate.
+  real part of any exact closed-loop pole, :func:`abscissa`) and the :data:`NEAREST` to which
+  their neighbours' abscissa rises most steeply (nearest ``α = 0`` by a linear estimate),
+  ascending the abscissa;
+- the same by a surrogate, :func:`coalescence`, and a scrambled Sobol' set
+  (:data:`SOBOL_POINTS` per scenario, seeded with the check's seed), ascending the surrogate.
 
 The spectral abscissa is not smooth where roots collide, and it is flat where two modes
 approach each other at equal real parts, so it cannot lead a local search to a pocket where
@@ -52,7 +53,8 @@ LEAST_STABLE = 2
 """Sampled members the search starts from, by the abscissa and again by the surrogate."""
 
 NEAREST = 4
-"""Sampled members the search starts from, nearest a crossing by their neighbours' surrogate."""
+"""Sampled members the search starts from, nearest a crossing as their neighbours estimate it,
+by the abscissa and again by the surrogate."""
 
 NEIGHBOURS = 8
 """Nearest sampled members that estimate a member's distance to a crossing."""
@@ -196,6 +198,14 @@ def _spread_best(u: np.ndarray, scenario: np.ndarray, value: np.ndarray, count: 
     return chosen
 
 
+def _sampled_starts(u: np.ndarray, scenario: np.ndarray, value: np.ndarray, linear: bool) -> list:
+    """The :data:`LEAST_STABLE` sampled members of the largest ``value``, then the :data:`NEAREST`
+    others nearest a crossing by their neighbours (:func:`_nearest_crossing`)."""
+    best = _spread_best(u, scenario, value, LEAST_STABLE)
+    near = np.where(np.isin(np.arange(len(u)), best), np.inf, _nearest_crossing(u, scenario, value, linear))
+    return best + _spread_best(u, scenario, -near, NEAREST)
+
+
 def _nearest_crossing(u: np.ndarray, scenario: np.ndarray, value: np.ndarray, linear: bool = False) -> np.ndarray:
     """Per sampled member, the distance to a crossing estimated from its neighbours alone.
 
@@ -281,13 +291,8 @@ def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tf
         return out
     evaluate = _Evaluator(spec, design, {name: nodes[name] for name in names})
     u0, s0 = mem.unit_coordinates(spec, family), family.scenario.astype(object)
-    by_alpha = _spread_best(u0, s0, alpha0, LEAST_STABLE)
-    near = _nearest_crossing(u0, s0, alpha0, linear=True)
-    by_alpha += _spread_best(u0, s0, np.where(np.isin(np.arange(len(u0)), by_alpha), -np.inf, -near), NEAREST)
-    psi0 = coalescence(rational, len(family))
-    by_psi = _spread_best(u0, s0, psi0, LEAST_STABLE)
-    near = _nearest_crossing(u0, s0, psi0)
-    by_psi += _spread_best(u0, s0, np.where(np.isin(np.arange(len(u0)), by_psi), -np.inf, -near), NEAREST)
+    by_alpha = _sampled_starts(u0, s0, alpha0, linear=True)
+    by_psi = _sampled_starts(u0, s0, coalescence(rational, len(family)), linear=False)
     k = u0.shape[1]
     sobol = np.concatenate([qmc.Sobol(d=k, scramble=True, seed=seed + i).random(SOBOL_POINTS)
                             for i in range(len(spec.scenario_names))])

@@ -172,6 +172,22 @@ def test_argument_count_resolves_two_lightly_damped_pairs_in_one_sweep_step(monk
     assert not blind.stability.nyquist_agrees
 
 
+def test_a_function_the_argument_count_never_applies_to_is_skipped():
+    """A notch (zeros on the jω axis) for every member: the count skips that function alone."""
+    data = {
+        "parameters": {"a": {"min": 1, "max": 2}},
+        "tunables": {"K": {"min": 0.1, "max": 2}},
+        "blocks": {"T": "K/(s + a)", "N": "(s**2 + 1)/(s + a)**2"},
+        "specs": [{"name": "t", "kind": "upper", "expr": "T", "bound": 10, "omega": {"min": 0.01, "max": 100}},
+                  {"name": "n", "kind": "upper", "expr": "N", "bound": 10, "omega": {"min": 0.01, "max": 100}}],
+        "objective": "K",
+        "check": {"random_members": 20},
+    }
+    r = qftopt.check(data, {"K": 1.0})
+    assert r.stable and r.stability.nyquist_agrees
+    assert r.stability.nyquist_skipped == r.members_checked  # every member of N, none of T
+
+
 def test_a_failed_check_leaves_no_margin_work_running(paper_spec, monkeypatch):
     # The loop margins run in a background thread beside the check; when the check raises,
     # the margin job is cancelled or waited for, so nothing of a failed check runs on (or

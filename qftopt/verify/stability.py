@@ -274,7 +274,8 @@ def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> 
             def evaluate(rows, w, members=members, name=name):
                 return frequency_response(spec, members.take(rows), design, {name: nodes[name]}, w)[name]
 
-            delta = _phase_change(evaluate, omega, f, _resonances(tfs[name].take(part[mine])))
+            rows_here = part[mine]
+            delta = _phase_change(evaluate, omega, f, _resonances(tfs[name].zeros[rows_here], tfs[name].poles[rows_here]))
             count_freq[name][part[mine]] = _count(f, omega, delta, k_origin[name][part[mine]])
     for name in tfs:
         differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & todo[name])
@@ -293,11 +294,12 @@ def _wrapped_steps(phase: np.ndarray) -> np.ndarray:
     return (np.diff(phase, axis=-1) + np.pi) % (2 * np.pi) - np.pi
 
 
-def _resonances(tf: Zpk) -> np.ndarray:
-    """``log10`` of the natural frequencies of each member's roots (zeros and poles) in the upper
-    half plane of damping ratio below :data:`HIDDEN_DAMPING`, for members with two or more of
-    them (one alone turns the phase by at most π, which the π/4 rule sees); ``nan`` elsewhere."""
-    roots = np.concatenate([tf.zeros, tf.poles], axis=1)
+def _resonances(zeros: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """``log10`` of the natural frequencies of each member's roots (rows of ``zeros`` and
+    ``poles``) in the upper half plane of damping ratio below :data:`HIDDEN_DAMPING`, for members
+    with two or more of them (one alone turns the phase by at most π, which the π/4 rule sees);
+    ``nan`` elsewhere."""
+    roots = np.concatenate([zeros, poles], axis=1)
     mag = np.abs(roots)
     with np.errstate(divide="ignore", invalid="ignore"):
         light = (roots.imag > 0) & (np.abs(roots.real) < HIDDEN_DAMPING * mag)  # nan → False

@@ -5,6 +5,7 @@ against the Hurwitz determinant (Orlando's formula)."""
 
 import copy
 import dataclasses
+import os
 import types
 
 import numpy as np
@@ -13,6 +14,7 @@ import pytest
 import qftopt
 from qftopt.verify.instability import ORIGIN, abscissa, coalescence
 
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 W = {"w1": {"min": 0.8, "max": 1.2, "unit": "rad/s"}, "w2": {"min": 0.8, "max": 1.2, "unit": "rad/s"}}
 
 
@@ -209,3 +211,17 @@ def test_the_surrogate_rises_as_two_modes_meet_where_the_abscissa_is_flat():
     # padding (a member with fewer poles) contributes nothing
     padded = types.SimpleNamespace(poles=np.array([[-1 + 1j, -1 - 1j, np.nan, np.nan]]))
     assert coalescence({"T": padded}, 1)[0] == pytest.approx(-np.log(1 / np.sqrt(2)), rel=1e-12)
+
+
+def test_a_pole_tending_to_the_axis_at_a_face_where_it_cancels_is_no_instability():
+    """specs/paper_table_box.yaml lets the valve's leakage Cp2 range down to 0, where a closed-loop
+    pole at about −γ·R·T·Cp2/V2o and a zero beside it cancel exactly; the ascent follows that pole
+    toward the axis (a computed real part of 0 at Cp2 ≈ 1e-48), which is the limit of a stable
+    pole, not a crossing: no member is added and the family stays stable."""
+    spec = qftopt.load_spec(os.path.join(ROOT, "specs", "paper_table_box.yaml"))
+    settings = dataclasses.replace(spec.check, random_members=200, loop_margins=False, worst_case_search=False)
+    r = qftopt.check(spec, spec.reference_designs["hand"], settings)
+    assert r.instability_search["max_real_pole"] > -1e-9  # it did reach the axis
+    assert r.instability_search["unstable_found"] == 0 and r.stable
+    off = qftopt.check(spec, spec.reference_designs["hand"], dataclasses.replace(settings, instability_search=False))
+    assert r.members_checked == off.members_checked

@@ -27,8 +27,8 @@ the estimated distance to the stability boundary (``1/|∇ψ|`` for the surrogat
 ``−α/|∇α|`` for the abscissa ``α``; the Newton step on ``h`` or on ``α``); a start whose
 estimate exceeds the box (:data:`REACH`) or that stops improving is dropped, and every
 :data:`HALVING` iterates only the half nearest a crossing go on. The search stops at the first
-evaluation with a pole at ``Re ≥ 0``; those members are returned for the stability check to
-judge and report like any other.
+evaluation with a pole clearly right of the axis (:func:`clearance`); those members are
+returned for the stability check to judge and report like any other.
 
 Closed loops with a delay (no finite pole list) and specs over measured data are not
 searched: the Nyquist count judges their sampled members only.
@@ -48,6 +48,7 @@ from qftopt.expressions.zpk import NotRational
 from qftopt.spec import members as mem
 from qftopt.spec.members import Family
 from qftopt.spec.format import Spec
+from qftopt.verify.stability import AXIS_RTOL
 
 LEAST_STABLE = 2
 """Sampled members the search starts from, by the abscissa and again by the surrogate."""
@@ -105,7 +106,7 @@ class InstabilitySearch:
     max_real_pole : float
         The largest closed-loop pole real part it reached (1/s); ``-inf`` if it did not run.
     unstable_found : int
-        Members it found with a pole at ``Re ≥ 0`` (added to the checked members).
+        Members it found with a pole clearly right of the axis (added to the checked members).
     reason : str
     members : list of Family
         The unstable members found, one-member families (not in :meth:`to_dict`).
@@ -147,6 +148,35 @@ def abscissa(tfs: dict, n: int) -> np.ndarray:
         if poles.shape[1]:
             re = np.where(np.isnan(poles), -np.inf, poles.real)
             out = np.maximum(out, re.max(axis=1))
+    return out
+
+
+def clearance(tfs: dict, n: int) -> np.ndarray:
+    """Per member, how far its rightmost pole lies clearly right of the imaginary axis:
+    ``max(Re λ − AXIS_RTOL·max(|λ|, 1))`` over the poles of ``tfs`` (1/s), with the stability
+    check's on-axis tolerance (:data:`~qftopt.verify.stability.AXIS_RTOL`).
+
+    The search counts a member unstable only where this is positive: a pole computed at
+    ``Re = 0`` is where a stable pole tends to the axis as a parameter tends to a face of the
+    box at which it cancels exactly (a pole and a zero at ``−c·p`` as ``p → 0``), not a crossing.
+
+    Parameters
+    ----------
+    tfs : dict
+        Name → :class:`~qftopt.expressions.zpk.Zpk` of ``n`` members.
+    n : int
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n,)``; ``-inf`` for a member without poles.
+    """
+    out = np.full(n, -np.inf)
+    for tf in tfs.values():
+        poles = tf.poles
+        if poles.shape[1]:
+            right = poles.real - AXIS_RTOL * np.maximum(np.abs(poles), 1.0)
+            out = np.maximum(out, np.where(np.isnan(right), -np.inf, right).max(axis=1))
     return out
 
 
@@ -237,18 +267,20 @@ class _Evaluator:
         self.count = 0
 
     def __call__(self, u: np.ndarray, scenario: np.ndarray) -> tuple:
+        """The :func:`abscissa`, :func:`coalescence` and :func:`clearance` of the members."""
         self.count += len(u)
-        alpha, psi = np.full(len(u), -np.inf), np.full(len(u), -np.inf)
+        alpha, psi, right = np.full(len(u), -np.inf), np.full(len(u), -np.inf), np.full(len(u), -np.inf)
         rows = [np.flatnonzero(scenario == name) for name in self.spec.scenario_names]
         rows = [(name, r) for name, r in zip(self.spec.scenario_names, rows) if len(r)]
         family = mem.concat([mem.from_unit(self.spec, name, u[r], ORIGIN) for name, r in rows])
         try:
             forms = transfer_functions(self.spec, family, self.design, self.nodes)
         except (SpecError, NotRational, ZeroDivisionError, FloatingPointError):
-            return alpha, psi
+            return alpha, psi, right
         order = np.concatenate([r for _, r in rows])
         alpha[order], psi[order] = abscissa(forms, len(family)), coalescence(forms, len(family))
-        return alpha, psi
+        right[order] = clearance(forms, len(family))
+        return alpha, psi, right
 
 
 def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tfs: dict,
@@ -322,7 +354,7 @@ class _Ascent:
     def __init__(self, evaluate: _Evaluator, x: np.ndarray, scenario: np.ndarray, surrogate: np.ndarray):
         self.evaluate, self.x, self.scenario, self.surrogate = evaluate, x.copy(), scenario, surrogate
         self.best = float("-inf")
-        self.unstable: list = []  # (scenario, unit coordinates) of members with a pole at Re ≥ 0
+        self.unstable: list = []  # (scenario, unit coordinates) of members with a pole right of the axis
 
     def _measure(self, points: np.ndarray, rows: np.ndarray) -> tuple:
         """Objective and forward-difference gradient at ``points`` (shape ``(rows, c, k)``)."""
@@ -330,22 +362,22 @@ class _Ascent:
         steps = np.where(points + STEP <= 1.0, STEP, -STEP)  # stay inside the box
         batch = np.concatenate([points[:, :, None, :], points[:, :, None, :] + steps[:, :, :, None] * np.eye(k)],
                                axis=2)
-        alpha, psi = self.evaluate(batch.reshape(-1, k), np.repeat(self.scenario[rows], c * (k + 1)))
+        alpha, psi, right = self.evaluate(batch.reshape(-1, k), np.repeat(self.scenario[rows], c * (k + 1)))
         alpha, psi = alpha.reshape(m, c, k + 1), psi.reshape(m, c, k + 1)
-        self._record(alpha, batch, rows)
+        self._record(alpha, right.reshape(m, -1), batch, rows)
         f = np.where(self.surrogate[rows, None, None], psi, alpha)
         f = np.where(np.isnan(f), -np.inf, f)
         with np.errstate(invalid="ignore"):
             grad = (f[:, :, 1:] - f[:, :, :1]) / steps
         return f[:, :, 0], np.where(np.isfinite(grad), grad, 0.0)
 
-    def _record(self, alpha: np.ndarray, batch: np.ndarray, rows: np.ndarray) -> None:
-        """Keep the largest abscissa, and per row the most unstable point evaluated, if any."""
-        flat = alpha.reshape(len(rows), -1)
-        self.best = max(self.best, float(np.max(flat)) if flat.size else -np.inf)
+    def _record(self, alpha: np.ndarray, right: np.ndarray, batch: np.ndarray, rows: np.ndarray) -> None:
+        """Keep the largest abscissa, and per row the point evaluated with a pole clearly right of
+        the axis (:func:`clearance`), the farthest, if any."""
+        self.best = max(self.best, float(np.max(alpha)) if alpha.size else -np.inf)
         pts = batch.reshape(len(rows), -1, batch.shape[-1])
-        for r in np.flatnonzero(np.max(flat, axis=1) >= 0):
-            self.unstable.append((self.scenario[rows[r]], np.clip(pts[r, int(np.argmax(flat[r]))], 0.0, 1.0)))
+        for r in np.flatnonzero(np.max(right, axis=1) > 0):
+            self.unstable.append((self.scenario[rows[r]], np.clip(pts[r, int(np.argmax(right[r]))], 0.0, 1.0)))
 
     def _distance(self, f: np.ndarray, grad: np.ndarray, rows: np.ndarray) -> tuple:
         """Projected ascent direction and the estimated distance to the stability boundary."""
@@ -359,7 +391,7 @@ class _Ascent:
         return direction, np.where(np.isfinite(dist) & (dist > 0), dist, np.inf)
 
     def run(self) -> None:
-        """Ascend until a pole at ``Re ≥ 0`` is found, no start is left, or :data:`ITERATIONS`."""
+        """Ascend until a pole right of the axis is found, no start is left, or :data:`ITERATIONS`."""
         n = len(self.x)
         rows = np.arange(n)
         f, grad = self._measure(self.x[:, None, :], rows)

@@ -45,6 +45,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import qftopt  # noqa: E402
 from qftopt.expressions import expr as ex  # noqa: E402
 from qftopt.synthesis import rounds as sy  # noqa: E402
+from qftopt.kinds import kind_of  # noqa: E402
 from qftopt.spec.format import load_spec  # noqa: E402
 
 TOL_DB = 1e-4
@@ -137,12 +138,12 @@ def scan(run, ki_grid, kpl_grid, tau_grid, kp_grid, chunk: int = 64, log=print):
             w = np.full(len(kp_grid), np.inf)
             for ss, (a, b, c, _) in zip(sets, coeffs):
                 aj, bj, cj = a[j], b[j], c[j]
-                kind = ss.model.item.kind
+                kind = {("max",): "upper", ("min",): "lower"}.get(kind_of(ss.model.item).extremes, "spread")
                 # |f(Kp)|^2 = num/den, both quadratics in Kp (matrix products over the Kp grid);
                 # for upper/lower specs the bound |B|^2 is folded into den.
                 cn = np.stack([np.abs(aj) ** 2, 2 * (aj * bj.conj()).real, np.abs(bj) ** 2], axis=1)
                 cd = np.stack([np.abs(cj) ** 2, 2 * cj.real, np.ones(len(cj))], axis=1)
-                if kind in ("upper", "lower"):
+                if kind != "spread":
                     cd = cd * np.tile(10.0 ** (ss.bound / 10.0), ss.n_members)[:, None]
                 m = np.empty(len(kp_grid))
                 with np.errstate(all="ignore"):

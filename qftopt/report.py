@@ -23,6 +23,7 @@ from functools import partial
 import numpy as np
 
 from qftopt.common.verdicts import short_verdict
+from qftopt.expressions import expr as ex
 from qftopt.spec import members as mem
 from qftopt.views import plot
 from qftopt.views import prefilter as pf
@@ -308,9 +309,7 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
                  f"{len(mem.design_members(spec))} design members.</p>")
     h.append("<table><tr><th>spec</th><th>kind</th><th>expression</th><th>bound</th><th>range</th></tr>")
     for it in spec.specs:
-        raw = next((r for r in spec.raw.get("specs", []) if r.get("name") == it.name), {})
-        bound = raw.get("bound", f"{raw['bound_db']} dB" if "bound_db" in raw else
-                        f"{raw.get('lower')} … {raw.get('upper')}")
+        bound = ", ".join(f"{key}: {ex.to_text(node)}" for key, node in it.bounds.items())
         h.append(f"<tr><td>{_e(it.label)} {_e(it.name)}</td><td>{it.kind}</td><td><code>{_e(it.expr_name)}</code></td>"
                  f"<td><code>{_e(bound)}</code></td><td>{it.omega.min:g}–{it.omega.max:g} rad/s</td></tr>")
     h.append(f"</table><p>Objective: minimize <code>{_e(spec.objective_text)}</code>.</p>")

@@ -42,8 +42,8 @@ def _spec_rows(report) -> list:
 def report_html(report) -> str:
     """The spec table and the stability line."""
     table = _table(["spec", "kind", "worst margin", "at", "verdict", "at design ω"], _spec_rows(report))
-    cert = getattr(report, "certificate", None)
-    why = "the certificate's verdict" if getattr(report, "verdict", "") in ("CERTIFIED", "COUNTEREXAMPLE") else \
+    cert = report.certificate
+    why = "the certificate's verdict" if report.verdict in ("CERTIFIED", "COUNTEREXAMPLE") else \
         "dense range + closed-loop stability" + (f"; certificate {cert.status.upper()}" if cert is not None else "")
     return (f"<div><b>{escape(_verdict(report))}</b> ({escape(why)}), "
             f"tolerance {report.tolerance_db:g} dB{table}"
@@ -60,7 +60,7 @@ def result_html(result) -> str:
     """Status and message, the design, and the checker's table on it."""
     design = _table(["tunable", "value"], [[k, f"{v:.6g}"] for k, v in result.design.items()])
     message = f"<p>{escape(result.message)}</p>" if result.message else ""
-    box = getattr(result, "at_box_limits", None)
+    box = result.at_box_limits
     if box:  # the box, not the specs, decided these values
         message += "<p>the box decides: " + escape(", ".join(f"{b['name']} at its {b['limit']}" for b in box)) + "</p>"
     return (f"<div><b>{escape(result.status)}</b>, objective {result.objective:.6g}, "

@@ -6,12 +6,17 @@ parentheses, and ``exp(-tau*s)``, a delay of ``tau`` seconds) into a small immut
 Nothing is ever passed to ``eval``.
 
 The tree is evaluated by interchangeable *backends*: an object with the methods of
-:class:`Ops`. Three are in the package:
+:class:`Ops` (or :class:`OperatorOps`, for values with Python's arithmetic operators). Those
+in the package:
 
 - :class:`NumpyOps` in this module: complex numpy arrays that broadcast over members and
   frequencies (the checker's evaluator);
 - :class:`qftopt.expressions.zpk.ZpkOps`: exact zero/pole/gain ratios, used for closed-loop poles;
-- :mod:`qftopt.synthesis.nlp`: CasADi real/imaginary pairs (the optimizer's evaluator).
+- :mod:`qftopt.synthesis.nlp`: CasADi real/imaginary pairs (the optimizer's evaluator);
+- :mod:`qftopt.synthesis.infeasibility`: complex values with gradients over boxes of tunables
+  (the infeasibility proof);
+- :mod:`qftopt.certify.jets` and :mod:`qftopt.certify.polynomial`: interval jets and exact
+  polynomial forms (the certifier).
 """
 
 from __future__ import annotations

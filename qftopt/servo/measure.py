@@ -315,7 +315,7 @@ def default_omega(spec=None, points_per_decade: int = 12, omega_min: float | Non
     SpecError
         If the range is empty or not positive, or ``points_per_decade`` is below 1.
     """
-    items = list(getattr(spec, "specs", None) or [])
+    items = list(spec.specs) if spec is not None else []
     lo = omega_min if omega_min is not None else (min(i.omega.min for i in items) if items else 0.1)
     hi = omega_max if omega_max is not None else (max(i.omega.max for i in items) if items else 1000.0)
     if not (isinstance(points_per_decade, int) and points_per_decade >= 1):

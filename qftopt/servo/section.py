@@ -190,7 +190,7 @@ def parse_simulation(spec) -> SimulationSpec | None:
     SpecError
         With the key path ``simulation.…`` and the spec's file.
     """
-    data = spec.raw.get("simulation") if isinstance(getattr(spec, "raw", None), Mapping) else None
+    data = spec.raw.get("simulation")
     if data is None:
         return None
     try:

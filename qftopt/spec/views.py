@@ -23,7 +23,7 @@ the key path ``views.…`` before any work. Nothing here depends on a particular
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
@@ -123,10 +123,6 @@ class ViewSettings:
     settling_time: float | None = None
     step_plot_duration: float | None = None
     nodes: dict = field(default_factory=dict, compare=False, repr=False)
-
-    def with_(self, **changes) -> "ViewSettings":
-        """A copy with some fields changed."""
-        return replace(self, **changes)
 
 
 VIEW_KEYS = tuple(f.name for f in fields(ViewSettings) if f.name != "nodes")

@@ -340,11 +340,6 @@ class StabilityModel:
             hit = self._families[key] = (family, _FamilyData(self, family, probes))
         return hit[1]
 
-    @property
-    def free_factors(self) -> list:
-        """Indices of the tunable-dependent characteristic factors."""
-        return [i for i, f in enumerate(self.factors) if f[2]]
-
     def param_values(self, family: Family) -> np.ndarray:
         """Parameter matrix (members × parameters) in the model's order."""
         if not self.param_names:

@@ -142,7 +142,7 @@ def why_not_verified(report: CheckReport, why: str) -> str:
     """
     parts = []
     st = report.stability
-    undecided = getattr(st, "undecided_count", 0)
+    undecided = st.undecided_count
     if undecided:
         first = next(u for u in st.unstable_members if "undecided" in u)
         parts.append(f"closed-loop stability undecided from the data for {undecided} of {st.members_checked} "

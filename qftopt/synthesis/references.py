@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+
 from qftopt.spec.format import CheckSettings, Spec
 from qftopt.verify.check import check_many
 
@@ -29,7 +32,6 @@ class ReferenceChecks:
         if parallel and spec.reference_designs:
             try:
                 import multiprocessing
-                from concurrent.futures import ProcessPoolExecutor
 
                 self.pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
                 self.future = self.pool.submit(check_many, spec, spec.reference_designs, settings)
@@ -43,7 +45,7 @@ class ReferenceChecks:
         if self.future is not None:
             try:
                 self._reports = self.future.result()
-            except Exception:  # worker lost (e.g. interrupted): judge them here instead
+            except BrokenProcessPool:  # the worker died (killed, out of memory): judge them here instead
                 pass
             finally:
                 self.pool.shutdown(wait=True, cancel_futures=True)

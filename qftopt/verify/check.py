@@ -209,11 +209,6 @@ class CheckReport:
         return min(s.design_frequency_margin_db for s in self.specs)
 
     @property
-    def dense_verdict(self) -> bool:
-        """The dense-range-plus-stability verdict (the same as ``verified``)."""
-        return self.verified
-
-    @property
     def refuted(self) -> bool:
         """The certifier found a failing member (:attr:`certificate` status ``counterexample``)."""
         return self.certificate is not None and self.certificate.status == "counterexample"
@@ -253,7 +248,7 @@ class CheckReport:
             (rad/s), ``agrees`` and ``why`` (empty when they agree); none without a certificate.
         """
         out = []
-        cert_specs = getattr(self.certificate, "specs", None) or {}
+        cert_specs = self.certificate.specs if self.certificate is not None else {}
         for r in self.specs:
             entry = cert_specs.get(r.name)
             if entry is None or entry.get("worst_evaluated_db") is None:
@@ -658,7 +653,6 @@ class _Dense:
         self.families: list = []
         self._joined: dict = {}
         self.zpk_gap_db = 0.0
-        self.direct_fallback = False
         self.fallback: set = set()  # expressions evaluated directly everywhere (grid, refinement, design ω)
         # per spec, its members' own minima; none over measured data (known at its frequencies only)
         self.peaks = [MemberPeaks(kind_of(item), g, ev.bound_db(item, g), points_per_decade,
@@ -754,7 +748,6 @@ class _Dense:
             self.zpk_gap_db = max(self.zpk_gap_db, gap)
             use_direct = tf is None or name in self.fallback or not gap <= ZPK_AGREEMENT_DB
             if use_direct and tf is not None:
-                self.direct_fallback = True
                 self.fallback.add(name)
             visit = self._visitor(name)
             # pass 2: the dense grid, chunk by chunk, folded into the per-frequency extremes

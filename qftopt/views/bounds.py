@@ -193,11 +193,6 @@ class Bound:
                 out[i] = np.maximum(out[i], np.minimum(mag_db - lo, hi - mag_db))
         return np.clip(out, -1e3, 1e3)
 
-    def lowest_allowed_db(self) -> np.ndarray:
-        """Per phase, the lowest allowed magnitude above every forbidden region (the classic
-        "stay above" bound), dB; ``-inf`` if everything up from −inf is allowed."""
-        return np.array([iv[-1][0] if iv and iv[-1][1] == np.inf else np.inf for iv in self.intervals])
-
 
 def _segments(margin_fn, phase_deg: np.ndarray, edges: np.ndarray, members: int = 1) -> list:
     """Allowed intervals per phase from candidate boundary magnitudes.

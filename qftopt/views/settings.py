@@ -40,7 +40,7 @@ def resolve(spec: Spec, settings: ViewSettings | None = None) -> ViewSettings:
         If a name is unknown or the controller is not a block.
     """
     if settings is None:
-        own = getattr(spec, "views", None)
+        own = spec.views
         return own if own is not None else view_settings(spec)
     if settings.nodes:  # already resolved
         return settings

@@ -58,13 +58,13 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if title:
         lines.append(title)
     lines.append(f"  design: {format_design(spec, report.design)}")
-    rnd = getattr(report, "random_members", 0)
+    rnd = report.random_members
     drawn = f" ({rnd} random per scenario, seed {report.seed})" if rnd else ""
     lines.append(
         f"  checked {report.members_checked} members{drawn} on {report.grid_points} dense grid points, "
         f"tolerance {report.tolerance_db:g} dB"
     )
-    evaluation = getattr(report, "evaluation", None) or {}
+    evaluation = report.evaluation
     if evaluation.get("direct"):
         lines.append(f"  evaluation: the zero/pole/gain forms of {', '.join(evaluation['direct'])} disagree with the "
                      f"direct evaluation by up to {evaluation['zpk_gap_db']:.3g} dB: direct values on the grid, in "
@@ -90,14 +90,14 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
         )
     lines.append("  (design ω: each spec's design_frequencies, or its design grid if it lists none; same members)")
     st = report.stability
-    method = getattr(st, "method", "poles")
+    method = st.method
     decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed or measured loop)",
                "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops"}[method]
     if st.stable:
         largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"
                    if np.isfinite(st.max_real_pole) else "no finite pole list")
         lines.append(f"  stability: all {st.members_checked} members stable ({largest}); decided by {decided}")
-    elif getattr(st, "undecided_count", 0):
+    elif st.undecided_count:
         rest = st.unstable_count - st.undecided_count
         lines.append(f"  stability: UNDECIDED for {st.undecided_count} of {st.members_checked} members"
                      + (f", UNSTABLE for {rest}" if rest else "") + f"; by {decided}")
@@ -116,7 +116,7 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
                 what = f"{u['rhp_zeros']} zeros of 1 + L in the right half plane"
             lines.append(f"    {u['function']}: {what} for {format_member(spec, u['member'])}")
     lines.extend(damping_lines(spec, st))
-    search = getattr(report, "instability_search", None) or {}
+    search = report.instability_search
     if search.get("searched"):
         found = (f"{search['unstable_found']} unstable members found (judged above)" if search["unstable_found"]
                  else "no unstable member found")
@@ -134,7 +134,7 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
         lines.append(f"  argument-principle count agrees with the poles ({st.nyquist_skipped} members not applicable)")
     else:
         lines.append(f"  WARNING: argument-principle count disagrees with the poles for {len(st.disagreements)}+ members")
-    mg = getattr(report, "margins", None)
+    mg = report.margins
     if mg is not None:
         gm = "none (no phase crossover)" if mg.gain_margin_omega is None else (
             f"{mg.gain_margin_db:+.3f} dB at {mg.gain_margin_omega:.4g} rad/s, {format_member(spec, mg.gain_margin_member)}")
@@ -152,7 +152,7 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     if report.design_frequency_verdict and not report.verified:
         lines.append("  passes at the design frequencies but NOT on the dense range with stability: "
                      + report.verdict_summary.split("NOT VERIFIED on the dense range with stability: ", 1)[-1])
-    cert = getattr(report, "certificate", None)
+    cert = report.certificate
     if cert is not None:  # the certificate before the one verdict line, which is its verdict
         lines.extend(certificate_lines(report))
     lines.append(f"  verdict: {verdict_line(report, spec)}")
@@ -210,9 +210,9 @@ def verdict_line(report: CheckReport, spec: Spec | None = None) -> str:
     """The one verdict and its level: the certificate's when it decided (certified, or a
     counterexample), else verified or not on N sampled members. ``--certify`` is offered only
     where it can prove (:func:`certifiable`)."""
-    verdict = getattr(report, "verdict", "VERIFIED" if report.verified else "NOT VERIFIED")
+    verdict = report.verdict
     sampled = f"{report.members_checked} sampled members"
-    cert = getattr(report, "certificate", None)
+    cert = report.certificate
     if verdict == "CERTIFIED":
         return (f"CERTIFIED (proof over the whole parameter box and frequency range); VERIFIED on "
                 f"{sampled} (dense range + closed-loop stability)")
@@ -276,7 +276,7 @@ def format_solve(spec: Spec, result) -> str:
             head = "optimum (CERTIFIED over the whole parameter box and frequency range)"
         elif result.verified:
             head = (f"optimum (verified on {result.report.members_checked} sampled members by the checker"
-                    + ("; not certified" if getattr(result, "certificate", None) is None else "") + ")")
+                    + ("; not certified" if result.certificate is None else "") + ")")
         elif result.status == "met_at_design_frequencies":
             head = "optimum of the design-frequency problem (met at the design frequencies and stable, by the checker)"
         else:
@@ -301,10 +301,10 @@ def format_solve(spec: Spec, result) -> str:
     for n, obj, rep in rows:
         lines.append(f"  {n:<20} {fmt_value(obj, unit):>16}  {rep.worst_margin_db:>+10.3f} dB  "
                      f"{short_verdict(rep)}{'' if rep.stable else ' (UNSTABLE)'}")
-    cert = getattr(result, "certificate", None)
-    if cert is not None and getattr(result.report, "certificate", None) is not cert:  # not in the table above
+    cert = result.certificate
+    if cert is not None and result.report.certificate is not cert:  # not in the table above
         lines.extend(cert.lines())
-    rounds = getattr(result, "certification_rounds", [])
+    rounds = result.certification_rounds
     if len(rounds) > 1:
         lines.append(f"  certifications: {len(rounds)} ({sum(r['status'] == 'counterexample' for r in rounds)} "
                      "counterexamples entered the exchange)")

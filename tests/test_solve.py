@@ -8,6 +8,7 @@ import pytest
 
 import qftopt
 from qftopt.common.output import to_json_text
+from qftopt.spec.members import design_members
 from servo_spec import SMALL
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -39,7 +40,15 @@ def test_paper_comparison_is_like_for_like(paper_result):
     hand_report, hand_objective = paper_result.references["hand"]
     assert hand_report.verified and hand_objective == 20.0
     assert not paper_result.references["pi_only"][0].verified
-    assert paper_result.report.members_checked == hand_report.members_checked  # same checker settings
+    # the same checker settings: the design members and as many random ones (the optimum's drawn
+    # with a seed the optimizer never saw) on the same grid; each design's worst-case search adds
+    # the few members it reaches
+    for setting in ("random_members", "grid_points", "tolerance_db"):
+        assert getattr(paper_result.report, setting) == getattr(hand_report, setting)
+    spec = qftopt.load_spec(os.path.join(ROOT, "specs", "paper.yaml"))
+    sampled = len(design_members(spec)) + hand_report.random_members * len(spec.scenario_names)
+    for report in (paper_result.report, hand_report):
+        assert sampled <= report.members_checked <= sampled + 10
 
 
 def test_paper_json_content(paper_result):

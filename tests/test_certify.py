@@ -172,6 +172,7 @@ def test_zero_exclusion_finds_an_interior_instability_the_vertices_miss():
     assert abs(s.counterexample.theta[0] - 0.5) < np.sqrt(0.05)
 
 
+@pytest.mark.slow
 def test_a_counterexample_inside_a_narrow_pocket_confirmed_by_exact_poles():
     """specs/flexible_pocket.yaml: unstable only inside an ellipse of 1.8e-4 of the box (its
     header); the counterexample lies inside it and its exact closed-loop poles (numpy roots of
@@ -191,6 +192,7 @@ def test_a_counterexample_inside_a_narrow_pocket_confirmed_by_exact_poles():
     assert np.max(np.roots(char).real) > 0
 
 
+@pytest.mark.slow
 def test_a_tiny_budget_gives_an_undecided_answer_with_what_is_left():
     spec = load_spec(SPECS / "paper.yaml")
     cert = certify(spec, spec.reference_designs["hand"], CertifySettings(max_boxes=300, executor="serial"))

@@ -80,6 +80,7 @@ def test_starts_order_does_not_change_the_result():
     assert np.array_equal(a[0].x, b[0].x)
 
 
+@pytest.mark.slow
 def test_reordered_reference_designs_give_byte_identical_json_up_to_their_order():
     spec = copy.deepcopy(SMALL)
     spec["reference_designs"] = {"a": {"Kp": 5, "Ki": 5}, "b": {"Kp": 2, "Ki": 1}}

@@ -203,6 +203,7 @@ def test_check_json_nested_folders_and_spec_protection(tmp_path, tiny, afile, ca
     assert _leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("error::UserWarning")  # e.g. an empty legend on a view this spec lacks
 def test_solve_writes_json_plots_report_into_new_nested_folders(tmp_path, tiny, capsys):
     js, plots, rep = tmp_path / "a" / "b" / "r.json", tmp_path / "p" / "q" / "r", tmp_path / "h" / "i" / "r.html"

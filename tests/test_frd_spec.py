@@ -183,6 +183,7 @@ def _paper_on_the_measured_members():
     return raw
 
 
+@pytest.mark.slow
 def test_the_paper_from_simulated_measurements():
     # The data are stepped sines on the nonlinear model with sensor noise; the model-based
     # optimum on the same seven servos is the reference (they differ by the nonlinearity and

@@ -462,6 +462,7 @@ def test_load_spec_gives_a_spec_or_a_spec_error_with_a_path(mutated):
     _load(mutated)
 
 
+@pytest.mark.slow
 @settings(PROFILE, max_examples=_n(40))
 @given(st.one_of(mild_specs(), mild_specs(), mutated_specs(allow_check_section=False)))
 def test_load_and_check_give_a_report_or_a_spec_error_with_a_path(mutated):
@@ -488,6 +489,7 @@ def _dumpable(mutated) -> str | None:
     return text
 
 
+@pytest.mark.slow
 @settings(PROFILE, max_examples=_n(15))
 @given(st.one_of(mild_specs(), mutated_specs(allow_check_section=False)))
 def test_cli_check_one_line_exit_2_or_a_verdict(tmp_path_factory, mutated):

@@ -142,6 +142,7 @@ def test_a_partial_views_section_keeps_the_spec_s_loop(toolbox_partial):
     assert spec.views.design_frequencies == (0.1, 1.0, 10.0, 100.0)
 
 
+@pytest.mark.slow
 def test_the_json_is_written_before_the_views(toolbox_partial, tmp_path, monkeypatch, capsys):
     from qftopt import report as rp
 

@@ -62,6 +62,7 @@ def test_a_stabilizing_start_is_found_where_the_box_centre_is_unstable():
     assert stable and all(solver.stability_set(x).degree(x) > 0 for x in stable)
 
 
+@pytest.mark.slow
 def test_the_reference_designs_are_never_used_without_reference_starts(monkeypatch):
     spec = qftopt.load_spec(os.path.join(ROOT, "specs", "literature", "dcm-T33.yaml"))
     solver = Exchange(spec, SolveOptions(reference_starts=False))
@@ -72,6 +73,7 @@ def test_the_reference_designs_are_never_used_without_reference_starts(monkeypat
     assert any(np.allclose(x, refs[0]) for x in Starts(with_refs).all())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, mode, best", [
     # best gains known: docs/literature.md (the run with reference starts)
     ("fopdt", "dense", 0.0658906),

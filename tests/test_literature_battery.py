@@ -62,6 +62,7 @@ def test_unstable_plant_static_gain_matches_qftbx_in_both_modes():
     assert dense.objective == pytest.approx(5.23401, rel=5e-3)
 
 
+@pytest.mark.slow
 def test_dc_motor_t33_and_maglev_upper_are_verified_at_or_below_qftbx():
     # dcm-T33 (QFTbx 68.524) and maglev-upper (708.503): QFTbx's designs meet the margin at
     # every frequency as posed, so they are verified too, and bound the dense optimum.
@@ -70,12 +71,14 @@ def test_dc_motor_t33_and_maglev_upper_are_verified_at_or_below_qftbx():
         assert r.objective <= gain * (1 + TOLERANCE_GAIN)
 
 
+@pytest.mark.slow
 def test_dc_motor_w8_is_verified_in_qftbx_structure():
     # Purohit et al. 2016 exp. 4.1 in QFTbx's two zeros and one pole (gain 0.326047 as posed).
     r = _assert_dense_verified_and_not_above(_spec("dcm-ka-w8"), ["qftbx", "qftbx_extended"])
     assert r.report.stability.nyquist_agrees
 
 
+@pytest.mark.slow
 def test_toolbox_1_extended_is_verified():
     # QFTbx could not finish this one (README: 8 GB in half an hour with one zero and one pole).
     r = _assert_dense_verified_and_not_above(_spec("toolbox-1-extended"), ["qftbx", "published"])
@@ -83,6 +86,7 @@ def test_toolbox_1_extended_is_verified():
     assert spec.name == "stability" and spec.met  # the margin on [0.001, 1e6] rad/s
 
 
+@pytest.mark.slow
 def test_fopdt_in_the_published_pid_structure_beats_the_published_pid():
     # Purohit et al. 2016 exp. 4.3: the published PID (Kp 1.88, Ti 0.72, Td 0.05, a fast
     # derivative filter added) is verified, so the dense optimum in that structure is below it.
@@ -91,6 +95,7 @@ def test_fopdt_in_the_published_pid_structure_beats_the_published_pid():
     assert report.verified and r.objective < objective
 
 
+@pytest.mark.slow
 def test_fopdt_with_the_exact_delay_against_the_pade():
     # fopdt-delay.yaml is fopdt.yaml with k·exp(-td·s)/(s + a) for QFTbx's first-order Padé. The
     # Padé lags at most 180°, the delay ω·td without bound (6 rad at 50 rad/s, td = 0.12 s): the
@@ -104,6 +109,7 @@ def test_fopdt_with_the_exact_delay_against_the_pade():
     assert report.stable and not report.verified and report.worst_margin_db < -0.5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["qft-toolbox-ex1", "acc90-toolbox-ex5", "garcia-sanz-dc-motor"])
 def test_the_published_controllers_structures_are_verified_below_them(name):
     # The QFT Toolbox examples 1 and 5 and Garcia-Sanz's example 2.1 with their published

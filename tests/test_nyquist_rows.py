@@ -147,6 +147,7 @@ def test_a_measured_unstable_plant_solves_verified_as_its_model(unstable_data):
     assert got.design["K"] == pytest.approx(ref.design["K"], rel=1e-2)
 
 
+@pytest.mark.slow
 def test_a_delayed_unstable_plant_solves_verified():
     raw = yaml.safe_load(open("specs/literature/unstable-delay.yaml"))
     raw["sampling"]["grid"] = {"k": 3, "a": 3, "td": 2}

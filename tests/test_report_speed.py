@@ -109,6 +109,7 @@ def test_parallel_simulations_equal_serial_bit_for_bit(raw):
     assert all(r["seconds"] > 0 for r in parallel.values())
 
 
+@pytest.mark.slow
 @needs_fork
 def test_prefilter_fit_in_a_worker_equals_the_serial_fit(paper_spec):
     """The fit is sensitive to the BLAS kernels' rounding (one thread instead of two moved the

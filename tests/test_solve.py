@@ -79,6 +79,7 @@ def test_a_near_miss_goes_straight_to_the_verdict(paper_result):
     assert rounds[-1]["verified"] and full == paper_result.report.members_checked
 
 
+@pytest.mark.slow
 def test_pi_law_alone_meets_no_design():
     # The paper (Sec. III-A, V): a PI law alone cannot meet (11), (12) and (14) together. The
     # interval branch and bound does not close the 0.451 dB gap within its budget (measured:

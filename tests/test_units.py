@@ -87,10 +87,12 @@ def _check_scaled(name: str, mode: str, alphas=(0.01, 100.0)):
         assert r.objective == pytest.approx(r0.objective, rel=0.01), (alpha, r.objective, r0.objective)
 
 
+@pytest.mark.slow
 def test_frequency_scaling_keeps_the_optimum_dcm_t33():
     _check_scaled("dcm-T33", "dense")
 
 
+@pytest.mark.slow
 def test_gain_scaling_scales_the_optimum_maglev_upper():
     base = _literature("maglev-upper")
     base.reference_designs = {}

@@ -320,6 +320,7 @@ def test_plots_write_png_and_svg_with_checked_data(paper_spec, hand, analyses, t
         assert content.startswith(b"\x89PNG") if p.endswith(".png") else b"<svg" in content[:2000]
 
 
+@pytest.mark.slow
 def test_report_is_html_with_every_design_and_margin(paper_spec, analyses, tmp_path):
     from html.parser import HTMLParser
 

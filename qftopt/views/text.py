@@ -195,7 +195,8 @@ def damping_lines(spec: Spec, st) -> list:
     return lines
 
 
-_LEVELS = {"certified": "certified (a proof over the whole parameter box and frequency range)",
+_LEVELS = {"certified": "certified (a proof over the whole parameter box and frequency range, within the "
+                        "certificate's floor)",
            "sampled": "verified on sampled members (not certified: solve --certify proves it)",
            "design_frequencies": "met at the design frequencies only",
            "none": "not verified"}
@@ -214,7 +215,7 @@ def verdict_line(report: CheckReport, spec: Spec | None = None) -> str:
     sampled = f"{report.members_checked} sampled members"
     cert = report.certificate
     if verdict == "CERTIFIED":
-        return (f"CERTIFIED (proof over the whole parameter box and frequency range); VERIFIED on "
+        return (f"{cert.describe()} (over the whole parameter box and frequency range); VERIFIED on "
                 f"{sampled} (dense range + closed-loop stability)")
     if verdict == "COUNTEREXAMPLE":
         from qftopt.common.verdicts import counterexample_text
@@ -273,7 +274,7 @@ def format_solve(spec: Spec, result) -> str:
         lines.append("least-violation design:")
     else:
         if result.status == "certified":
-            head = "optimum (CERTIFIED over the whole parameter box and frequency range)"
+            head = f"optimum ({result.certificate.describe()}, over the whole parameter box and frequency range)"
         elif result.verified:
             head = (f"optimum (verified on {result.report.members_checked} sampled members by the checker"
                     + ("; not certified" if result.certificate is None else "") + ")")

@@ -51,7 +51,7 @@ class SolveOptions:
         without them stay dense), as a published QFT design poses it.
     stability_degree : float or None
         Every closed-loop pole of every sampled member left of ``−stability_degree`` (1/s),
-        where the family allows it. Default: :data:`DEFAULT_DEGREE_FRACTION` times the lowest
+        where the family allows it. Default: :data:`qftopt.spec.format.DEFAULT_DEGREE_FRACTION` times the lowest
         frequency of any spec range.
     reference_starts : bool
         Use the spec's reference designs as starts, for the objective's scale and as the

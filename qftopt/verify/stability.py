@@ -26,7 +26,7 @@ from qftopt.errors import SpecError
 from qftopt.expressions.zpk import NotRational, Zpk
 from qftopt.spec.members import Family
 from qftopt.evaluate.response import frequency_response, transfer_functions
-from qftopt.spec.format import Spec
+from qftopt.spec.format import Spec, stability_degree
 from qftopt.verify.margins import _Rows
 
 SWEEP_PPD = 10
@@ -38,6 +38,12 @@ SUBDIVISIONS = 10
 REFINE_LEVELS = 3
 """Subdivision levels (10 → 100 → 1000 → 10 000 points per decade locally); the steps of the
 last level are taken as resolved."""
+
+HIDDEN_DAMPING = 0.05
+"""A root of damping ratio below this turns the phase by nearly ±π within a few per cent of its
+natural frequency: two of them in one sweep interval can hide a full turn (two −π read as one
+wrapped step near 0), so an interval with two such roots within one interval's width of it is
+subdivided like a step of π/4 or more, at every level."""
 
 AXIS_RTOL = 1e-10
 """A root with ``|Re| ≤ AXIS_RTOL·max(|root|, 1)`` is on the imaginary axis (marginal)."""
@@ -55,6 +61,9 @@ NYQUIST_PPD = 20
 
 NYQUIST_MAX_POINTS = 200_000
 """The delay's linear spacing is capped at this many points (``ω_max·tau ≤ 80 000 rad``)."""
+
+LOW_DAMPING = 0.01
+"""A stable closed-loop pole with a damping ratio ``−Re λ/|λ|`` below this is warned of."""
 
 
 @dataclass
@@ -87,6 +96,20 @@ class StabilityResult:
         Of ``unstable_count``, the members whose stability the criterion cannot decide (for
         measured data: the data end before the loop rolls off, or are too sparse), listed
         first in ``unstable_members`` with ``undecided`` saying why and what to measure.
+    stability_degree : float
+        The smallest distance of any closed-loop pole from the imaginary axis over the members,
+        ``−max_real_pole`` (1/s; negative when a member is unstable).
+    degree_asked : float
+        The stability degree a solve asks for (:func:`qftopt.spec.format.stability_degree`, 1/s):
+        a stable pole right of ``−degree_asked`` lies within it of the axis.
+    least_damped : dict or None
+        The closed-loop pole with the smallest damping ratio over the members (:func:`damping`
+        gives its keys); ``None`` without a finite pole list (a delayed or measured loop).
+    warnings : list of dict
+        Stable members with a closed-loop pole of damping ratio below :data:`LOW_DAMPING`
+        (``kind: "low damping"``) or within ``degree_asked`` of the axis (``kind: "near the
+        axis"``): ``members`` (how many), ``threshold`` and the worst pole's :func:`damping`
+        keys.
     """
 
     stable: bool
@@ -100,6 +123,10 @@ class StabilityResult:
     nyquist_skipped: int = 0
     method: str = "poles"
     undecided_count: int = 0
+    stability_degree: float = float("inf")
+    degree_asked: float = 0.0
+    least_damped: dict | None = None
+    warnings: list = field(default_factory=list)
 
 
 def _on_axis(roots: np.ndarray) -> np.ndarray:
@@ -145,7 +172,60 @@ def check_stability(spec: Spec, family: Family, design: dict, nodes: dict, descr
         _nyquist(spec, family, design, nodes, tfs, result, describe)
     result.unstable_count = int(bad_any.sum())
     result.stable = not bad_any.any()
+    result.stability_degree = -result.max_real_pole
+    result.degree_asked = stability_degree(spec)
+    _damping_warnings(tfs, describe, result, bad_any)
     return result
+
+
+def damping(pole: complex, member: dict, function: str) -> dict:
+    """One closed-loop pole as the report gives it.
+
+    Returns
+    -------
+    dict
+        ``member``, ``function``, ``pole_real`` (1/s), ``pole_imag`` (rad/s, ``≥ 0``: the upper
+        one of a pair), ``damping_ratio`` (``−Re λ/|λ|``) and ``natural_frequency`` (``|λ|``, rad/s).
+    """
+    return {"member": member, "function": function, "pole_real": float(pole.real), "pole_imag": abs(float(pole.imag)),
+            "damping_ratio": float(-pole.real / abs(pole)) if pole != 0 else float("nan"),
+            "natural_frequency": float(abs(pole))}
+
+
+def _damping_warnings(tfs: dict, describe, result: StabilityResult, unstable: np.ndarray) -> None:
+    """The least damped pole over every member and function, and the warnings of the stable
+    members (a pole of damping ratio below :data:`LOW_DAMPING`, or right of ``−degree_asked``)."""
+    least, worst = None, {"low damping": None, "near the axis": None}  # (score, member, function, pole)
+    hit = {kind: np.zeros(len(unstable), dtype=bool) for kind in worst}
+    for name, tf in tfs.items():
+        poles = tf.poles
+        if not poles.shape[1]:
+            continue
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zeta = -poles.real / np.abs(poles)  # nan for padding and a pole at 0
+        stable = (poles.real < 0) & ~unstable[:, None]  # nan → False
+        masks = {"low damping": stable & (zeta < LOW_DAMPING), "near the axis": stable & (poles.real > -result.degree_asked)}
+        least = _lowest(least, zeta, np.isfinite(zeta), name, poles)
+        for kind, mask in masks.items():
+            hit[kind] |= mask.any(axis=1)
+            worst[kind] = _lowest(worst[kind], zeta if kind == "low damping" else -poles.real, mask, name, poles)
+    if least is not None:
+        result.least_damped = damping(least[3], describe(least[1]), least[2])
+    for kind, threshold in (("low damping", LOW_DAMPING), ("near the axis", result.degree_asked)):
+        if worst[kind] is not None:
+            _, i, name, pole = worst[kind]
+            result.warnings.append(dict(kind=kind, members=int(hit[kind].sum()), threshold=float(threshold),
+                                        **damping(pole, describe(i), name)))
+
+
+def _lowest(best, score: np.ndarray, mask: np.ndarray, name: str, poles: np.ndarray):
+    """``best`` or the pole of lowest ``score`` where ``mask``, as ``(score, member, function, pole)``."""
+    if not mask.any():
+        return best
+    i, j = np.unravel_index(int(np.argmin(np.where(mask, score, np.inf))), score.shape)
+    if best is not None and not score[i, j] < best[0]:
+        return best
+    return float(score[i, j]), int(i), name, complex(poles[i, j])
 
 
 def _sweep_span(tfs: dict) -> tuple[float, float]:
@@ -194,7 +274,8 @@ def _nyquist(spec, family, design, nodes: dict, tfs: dict, result, describe) -> 
             def evaluate(rows, w, members=members, name=name):
                 return frequency_response(spec, members.take(rows), design, {name: nodes[name]}, w)[name]
 
-            delta = _phase_change(evaluate, omega, f)
+            rows_here = part[mine]
+            delta = _phase_change(evaluate, omega, f, _resonances(tfs[name].zeros[rows_here], tfs[name].poles[rows_here]))
             count_freq[name][part[mine]] = _count(f, omega, delta, k_origin[name][part[mine]])
     for name in tfs:
         differ = np.flatnonzero((count_freq[name] != count_zpk[name]) & todo[name])
@@ -213,22 +294,50 @@ def _wrapped_steps(phase: np.ndarray) -> np.ndarray:
     return (np.diff(phase, axis=-1) + np.pi) % (2 * np.pi) - np.pi
 
 
-def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
+def _resonances(zeros: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """``log10`` of the natural frequencies of each member's roots (rows of ``zeros`` and
+    ``poles``) in the upper half plane of damping ratio below :data:`HIDDEN_DAMPING`, for members
+    with two or more of them (one alone turns the phase by at most π, which the π/4 rule sees);
+    ``nan`` elsewhere."""
+    roots = np.concatenate([zeros, poles], axis=1)
+    mag = np.abs(roots)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        light = (roots.imag > 0) & (np.abs(roots.real) < HIDDEN_DAMPING * mag)  # nan → False
+        light &= (light.sum(axis=1) >= 2)[:, None]
+        return np.where(light, np.log10(np.where(light, mag, 1.0)), np.nan)
+
+
+def _near(resonances: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether two or more of a row's lightly damped roots lie within one interval width of
+    ``[a, b]`` (``log10 ω``, shape ``(rows, intervals)``; ``resonances`` one row per row of ``a``)."""
+    out = np.zeros(a.shape, dtype=bool)
+    rows = np.flatnonzero(np.isfinite(resonances).any(axis=1))
+    if len(rows):
+        r, lo, hi = resonances[rows][:, None, :], a[rows][..., None], b[rows][..., None]
+        out[rows] = ((r >= 2 * lo - hi) & (r <= 2 * hi - lo)).sum(axis=-1) >= 2
+    return out
+
+
+def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray, resonances: np.ndarray | None = None) -> np.ndarray:
     """Total phase change (rad) of each row of ``f`` along ``omega``, resolved locally.
 
     ``evaluate(rows, w)`` gives the function of the rows ``rows`` at their own frequencies
     ``w`` (shape ``(len(rows), points)``).
 
     Each step of the sweep is read as the wrapped increment; a step of π/4 or more may hide
-    a full turn, so its interval is split into :data:`SUBDIVISIONS` (log-spaced, evaluated at
-    each member's own frequencies) and its increment replaced by the sum of the parts,
-    recursively for :data:`REFINE_LEVELS` levels.
+    a full turn, and so may a step near a lightly damped root (``resonances``, per row, from
+    :func:`_resonances`), so its interval is split into :data:`SUBDIVISIONS` (log-spaced,
+    evaluated at each member's own frequencies) and its increment replaced by the sum of the
+    parts, recursively for :data:`REFINE_LEVELS` levels.
     """
+    if resonances is None:
+        resonances = np.full((len(f), 0), np.nan)
     steps = _wrapped_steps(np.angle(f))
-    coarse = np.abs(steps) >= np.pi / 4
+    logw = np.log10(omega)
+    coarse = (np.abs(steps) >= np.pi / 4) | _near(resonances, np.broadcast_to(logw[:-1], steps.shape),
+                                                   np.broadcast_to(logw[1:], steps.shape))
     delta = np.where(coarse, 0.0, steps).sum(axis=1)
     rows, cols = np.nonzero(coarse)
-    logw = np.log10(omega)
     a, b = logw[cols], logw[cols + 1]
     fa, fb = f[rows, cols], f[rows, cols + 1]
     t = np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[1:-1]
@@ -244,10 +353,11 @@ def _phase_change(evaluate, omega: np.ndarray, f: np.ndarray) -> np.ndarray:
         seq = np.concatenate([fa[:, None], inner, fb[:, None]], axis=1)
         parts = _wrapped_steps(np.angle(seq))
         last = level == REFINE_LEVELS - 1
-        coarse = np.zeros_like(parts, dtype=bool) if last else np.abs(parts) >= np.pi / 4
+        edges = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[None, :]
+        coarse = np.zeros_like(parts, dtype=bool) if last else (
+            (np.abs(parts) >= np.pi / 4) | _near(resonances[rows], edges[:, :-1], edges[:, 1:]))
         np.add.at(delta, rows, np.where(coarse, 0.0, parts).sum(axis=1))
         r, j = np.nonzero(coarse)
-        edges = a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, SUBDIVISIONS + 1)[None, :]
         a, b = edges[r, j], edges[r, j + 1]
         fa, fb = seq[r, j], seq[r, j + 1]
         rows = rows[r]

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from qftopt.synthesis import sobol_table as st
+from qftopt.common import sobol_table as st
 from qftopt.synthesis import global_search as gs
 
 

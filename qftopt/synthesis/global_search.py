@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from qftopt.synthesis.sobol_table import unit_points
+from qftopt.common.sobol_table import unit_points
 
 SCREEN_POINTS = 256
 """Sobol' points screened by default (a power of two keeps the sequence balanced)."""

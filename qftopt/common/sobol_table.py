@@ -7,7 +7,7 @@ every distribution (``python -X importtime``; ``docs/benchmarks.md`` has the fig
 ``sobol_seed0.npz`` as the integers SciPy scales by ``2**-BITS``, so :func:`unit_points` returns
 bit for bit what SciPy draws. Other seeds, dimensions or counts come from SciPy itself.
 
-Regenerate the file with ``python -m qftopt.synthesis.sobol_table`` (``tests/test_sobol_table.py``
+Regenerate the file with ``python -m qftopt.common.sobol_table`` (``tests/test_sobol_table.py``
 compares it with SciPy).
 """
 
@@ -24,7 +24,7 @@ MAX_DIMENSION = 12
 """Largest number of free tunables with stored points."""
 
 SEED = 0
-"""The seed of the stored sequences (:attr:`~qftopt.synthesis.rounds.SolveOptions.seed`'s default)."""
+"""The seed of the stored sequences (:attr:`~qftopt.synthesis.options.SolveOptions.seed`'s default)."""
 
 BITS = 30
 """SciPy's default number of bits of a Sobol' point: each coordinate is an integer times ``2**-BITS``."""

@@ -11,7 +11,8 @@ unit coordinates, started from
   their neighbours' abscissa rises most steeply (nearest ``α = 0`` by a linear estimate),
   ascending the abscissa;
 - the same by a surrogate, :func:`coalescence`, and a scrambled Sobol' set
-  (:data:`SOBOL_POINTS` per scenario, seeded with the check's seed), ascending the surrogate.
+  (:data:`SOBOL_POINTS` per scenario, :func:`sobol_starts`: the check's seed picks consecutive
+  blocks of one stored scrambled sequence), ascending the surrogate.
 
 The spectral abscissa is not smooth where roots collide, and it is flat where two modes
 approach each other at equal real parts, so it cannot lead a local search to a pocket where
@@ -40,8 +41,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
-from scipy.stats import qmc
 
+from qftopt.common.sobol_table import unit_points
 from qftopt.errors import SpecError
 from qftopt.evaluate.response import transfer_functions
 from qftopt.expressions.zpk import NotRational
@@ -283,6 +284,22 @@ class _Evaluator:
         return alpha, psi, right
 
 
+def sobol_starts(dimension: int, scenarios: int, seed: int) -> np.ndarray:
+    """:data:`SOBOL_POINTS` scrambled Sobol' points in ``[0, 1)^dimension`` per scenario, in
+    scenario order: blocks ``seed·scenarios``, ``seed·scenarios + 1``, … of
+    :data:`SOBOL_POINTS` points each of one scrambled sequence
+    (:func:`qftopt.common.sobol_table.unit_points`, stored for small seeds, so a check need not
+    import ``scipy.stats``). Each block of a power of two points is balanced on its own.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(scenarios·SOBOL_POINTS, dimension)``.
+    """
+    first = max(int(seed), 0) * scenarios * SOBOL_POINTS
+    return unit_points(dimension, first + scenarios * SOBOL_POINTS, 0)[first:]
+
+
 def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tfs: dict,
                        seed: int = 0) -> InstabilitySearch:
     """Search the continuous box for an unstable member (see the module's description).
@@ -329,8 +346,7 @@ def search_instability(spec: Spec, family: Family, design: dict, nodes: dict, tf
     by_alpha = _sampled_starts(u0, s0, alpha0, linear=True)
     by_psi = _sampled_starts(u0, s0, coalescence(rational, len(family)), linear=False)
     k = u0.shape[1]
-    sobol = np.concatenate([qmc.Sobol(d=k, scramble=True, seed=seed + i).random(SOBOL_POINTS)
-                            for i in range(len(spec.scenario_names))])
+    sobol = sobol_starts(k, len(spec.scenario_names), seed)
     x = np.concatenate([u0[by_alpha], u0[by_psi], sobol])
     scenario = np.concatenate([s0[by_alpha], s0[by_psi],
                                np.repeat(np.array(spec.scenario_names, dtype=object), SOBOL_POINTS)])

@@ -65,6 +65,17 @@ def test_stability_limit_of_a_held_integrator(delay, limit):
     assert outside.stability.max_pole_radius > 1
 
 
+def test_the_least_damped_pole_is_the_discrete_poles_continuous_equivalent():
+    """The held integrator at K = 0.5/T: the closed-loop pole z = 1 − KT = 0.5, whose continuous
+    equivalent is s = ln(0.5)/T = −69.31 1/s (real: damping ratio 1)."""
+    spec = qftopt.load_spec(integrator())
+    st = qftopt.check(spec, {"K": 0.5 / 0.01}, QUICK).stability
+    assert st.max_pole_radius == pytest.approx(0.5, rel=1e-12)
+    assert st.stability_degree == pytest.approx(-np.log(0.5) / 0.01, rel=1e-12)
+    assert st.least_damped["pole_real"] == pytest.approx(np.log(0.5) / 0.01, rel=1e-12)
+    assert st.least_damped["damping_ratio"] == pytest.approx(1.0, rel=1e-12)
+
+
 @pytest.mark.parametrize("delay, limit", [(0, 2 / 0.01), (1, 1 / 0.01)])
 def test_nlp_rows_in_w_have_the_same_limit(delay, limit):
     from qftopt.synthesis.nlp import Scaling

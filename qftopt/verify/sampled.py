@@ -38,6 +38,12 @@ TOP_GAP = 1e-9
 class SampledStability(StabilityResult):
     """:class:`~qftopt.verify.stability.StabilityResult` of a sampled loop.
 
+    The fields that speak of poles in ``1/s`` read each discrete pole ``z`` as its continuous
+    equivalent ``s = ln(z)/T`` (:func:`continuous_equivalent`): ``stability_degree`` is
+    ``−ln(max |z|)/T``, the decay rate of the slowest discrete mode; ``least_damped`` and the
+    ``warnings`` give the damping ratio and natural frequency of ``s``. ``max_real_pole`` is in
+    the w-plane, as the optimizer's rows keep it.
+
     Attributes
     ----------
     max_pole_radius : float
@@ -45,6 +51,13 @@ class SampledStability(StabilityResult):
     """
 
     max_pole_radius: float = 0.0
+
+
+def continuous_equivalent(poles_w: np.ndarray, T: float) -> np.ndarray:
+    """``s = ln(z)/T = (2/T)·artanh(wT/2)`` of w-plane roots (``z = 0``, ``w = −2/T``, gives
+    ``−inf``; ``nan`` stays ``nan``)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return (2.0 / T) * np.arctanh(np.asarray(poles_w, dtype=complex) * (T / 2.0))
 
 
 def forms(spec, family: Family, design: dict, nodes: dict | None = None) -> dict:
@@ -94,6 +107,7 @@ def check_stability(spec, family: Family, design: dict, describe, tfs: dict | No
                                             "max_real_pole": float(max_re[i]), "max_pole_radius_z": float(r[i])})
         bad |= unstable
     result.max_pole_radius = float(radius.max()) if n else 0.0
+    _damping(spec, tfs, describe, result, bad)
     if "L" in spec.loop:
         counted = nyquist_unstable(spec, family, design, result, describe)
         differ = np.flatnonzero(counted != bad)
@@ -107,6 +121,22 @@ def check_stability(spec, family: Family, design: dict, describe, tfs: dict | No
     result.unstable_count = int(bad.sum())
     result.stable = not bad.any()
     return result
+
+
+def _damping(spec, tfs: dict, describe, result: SampledStability, unstable: np.ndarray) -> None:
+    """The stability degree, the least damped pole and the damping warnings of the continuous
+    equivalents of the discrete poles (:class:`SampledStability`)."""
+    from types import SimpleNamespace
+
+    from qftopt.spec.format import stability_degree
+    from qftopt.verify.stability import _damping_warnings
+
+    T = spec.sampled.sampling_time
+    result.degree_asked = stability_degree(spec)
+    radius = result.max_pole_radius
+    result.stability_degree = float(-np.log(radius) / T) if radius > 0 else float("inf")
+    equivalent = {name: SimpleNamespace(poles=continuous_equivalent(tf.poles, T)) for name, tf in tfs.items()}
+    _damping_warnings(equivalent, describe, result, unstable)
 
 
 def _measured(spec, family: Family, design: dict, describe) -> SampledStability:

@@ -41,7 +41,11 @@ class SolveOptions:
     progress : callable or None
         Called with a dict per round.
     parallel : bool
-        Judge the reference designs in a second process while optimizing.
+        Judge the reference designs in a second process while optimizing, and run the global
+        phase's independent local solves in other processes (:mod:`qftopt.synthesis.parallel`).
+    workers : int or None
+        With ``parallel``: processes for those local solves, this one included (default: one
+        per core). The answer is the same for any number.
     mode : str
         ``"dense"`` (default): design frequencies are only the first samples, exchange rounds
         add the checker's worst dense points, the answer is the verified optimum (dense range
@@ -80,6 +84,7 @@ class SolveOptions:
     ipopt: dict = field(default_factory=dict)
     progress: Callable | None = None
     parallel: bool = True
+    workers: int | None = None
     mode: str = "dense"
     stability_degree: float | None = None
     reference_starts: bool = True

@@ -94,6 +94,9 @@ def solve(spec_or_path: Any, **options) -> Result:
         raise SpecError(f"expected a whole number of boxes ≥ 1, got {boxes!r}", "solve.certify_boxes", file=spec.file)
     if boxes is not None:
         merged["certify_boxes"] = int(boxes)
+    workers = merged.get("workers")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise SpecError(f"expected a whole number of processes ≥ 1, got {workers!r}", "solve.workers", file=spec.file)
     opts = SolveOptions(**merged)
     return Rounds(spec, opts).run()
 

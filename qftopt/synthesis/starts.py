@@ -20,6 +20,7 @@ from qftopt.synthesis import global_search as gs
 from qftopt.synthesis import nyquist_start
 from qftopt.synthesis.exchange import Exchange, canonical_order, solution_order
 from qftopt.synthesis.nlp_stability import maximize_degree
+from qftopt.synthesis.parallel import IndependentMinimizations, default_workers
 
 GLOBAL_KEEP = 3
 """Local optima of the global phase's reduced problem that start the full problem."""
@@ -200,10 +201,12 @@ class Starts:
                          family=fam.take(idx), clock_start=ex.t0, obj_scale=ex.obj_scale)
         try:
             starts = Starts(small).stable()
-            sols = small.multistart(starts)
             # both paths of the multi-start: with rows shared between starts and without (each
-            # reaches basins the other misses: docs/global_search.md)
-            sols = sorted(sols + small.multistart(starts, share=False), key=solution_order)
+            # reaches basins the other misses: docs/global_search.md); the second in other
+            # processes while the first runs here
+            independent = IndependentMinimizations(small, starts, self.workers())
+            sols = small.multistart(starts)
+            sols = sorted(sols + independent.result(), key=solution_order)
             if not any(s.feasible for s in sols):
                 # nothing feasible from the minimizations: the least violation from every start,
                 # and a minimization from each design that meets the samples
@@ -221,6 +224,14 @@ class Starts:
             if not any(np.allclose(s.x, y, rtol=1e-6, atol=1e-6) for y in kept):
                 kept.append(s.x)
         return kept
+
+    def workers(self) -> int:
+        """Processes for independent local solves (:attr:`SolveOptions.workers`; one without
+        ``parallel``)."""
+        opts = self.exchange.options
+        if not opts.parallel:
+            return 1
+        return opts.workers if opts.workers is not None else default_workers()
 
     def screened(self) -> tuple[list, list]:
         """The global phase: Sobol' points of the box scored on the sampled problem, and the

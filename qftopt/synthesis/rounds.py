@@ -48,6 +48,9 @@ POLISH_RTOL = 1e-6
 """A re-solve of an accepted design that lowers the objective by more than this (relative)
 goes on with the rounds."""
 
+ITERATION_LIMIT = "Maximum_Iterations_Exceeded"
+"""Ipopt's status when it stopped at its iteration limit."""
+
 CRITICAL_DB = 0.02
 """A round adds the checker's critical points with a margin below this (dB)."""
 
@@ -342,10 +345,20 @@ class Rounds:
 
     def _resolve(self, x: np.ndarray) -> LocalSolution:
         """A minimization from ``x``, feasibility first when the plain one ends infeasible (Ipopt
-        lost its way from outside the new samples)."""
+        lost its way from outside the new samples) or at Ipopt's iteration limit (no local
+        optimum: the better of the two is kept).
+
+        Measured on specs/search/toolbox-1-2z2p.yaml (dense, without reference designs): from the
+        global phase's 868.855, 0.041 dB short on the first round's samples, the plain re-solve
+        stopped at the iteration limit at 209 564 and the rounds ended at 56 440.3; feasibility
+        first gives 877.445, the answer.
+        """
         sol = self.exchange.local_solve(x, False)
-        if not sol.feasible:
-            sol = self.exchange.local_solve(x, False, feasibility_first=True)
+        if sol.feasible and sol.status != ITERATION_LIMIT:
+            return sol
+        other = self.exchange.local_solve(x, False, feasibility_first=True)
+        if not sol.feasible or (other.feasible and other.objective < sol.objective):
+            return other
         return sol
 
     def minimize(self, x_warm=None, local: bool = False):

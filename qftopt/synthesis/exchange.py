@@ -205,7 +205,8 @@ class Exchange:
         if sol.size:
             self.last_size = sol.size
 
-    def multistart(self, starts: list, least_violation: bool = False, share: bool = True) -> list:
+    def multistart(self, starts: list, least_violation: bool = False, share: bool = True,
+                   rows: list | None = None) -> list:
         """Local solutions from every start, best first (feasible before infeasible).
 
         Ties keep the order of ``starts``; pass them through :func:`canonical_order` for an
@@ -213,13 +214,17 @@ class Exchange:
         the earlier ones (fewer re-solves; a different path). Sharing them saves re-solves when
         minimizing; in the least-violation problem it only grows the NLP (measured on the Table
         I box: 18.6 s with sharing, 11.7 s without, same least violation), so it never shares.
+        ``rows`` (with ``share``): the shared rows to begin with, per spec, updated in place (a
+        chain that goes on from an earlier multi-start); default none.
 
         Returns
         -------
         list of LocalSolution
         """
         out = []
-        shared = [np.zeros(0, dtype=int) for _ in self.samples.sets] if share else None
+        shared = None
+        if share:
+            shared = rows if rows is not None else [np.zeros(0, dtype=int) for _ in self.samples.sets]
         for x0 in starts:
             if self.time_left() <= 0:
                 break

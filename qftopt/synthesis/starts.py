@@ -18,9 +18,10 @@ from qftopt.spec import members as mem
 from qftopt.spec.format import MEASURED_KEY
 from qftopt.synthesis import global_search as gs
 from qftopt.synthesis import nyquist_start
+from qftopt.synthesis.basins import BasinSearch, screen_points
 from qftopt.synthesis.exchange import Exchange, canonical_order, solution_order
 from qftopt.synthesis.nlp_stability import maximize_degree
-from qftopt.synthesis.parallel import IndependentMinimizations, default_workers
+from qftopt.synthesis.parallel import default_workers, screen_in_workers
 
 GLOBAL_KEEP = 3
 """Local optima of the global phase's reduced problem that start the full problem."""
@@ -200,17 +201,15 @@ class Starts:
         small = Exchange(ex.spec, dataclasses.replace(ex.options, reference_starts=False, progress=None),
                          family=fam.take(idx), clock_start=ex.t0, obj_scale=ex.obj_scale)
         try:
-            starts = Starts(small).stable()
             # both paths of the multi-start: with rows shared between starts and without (each
-            # reaches basins the other misses: docs/global_search.md); the second in other
-            # processes while the first runs here
-            independent = IndependentMinimizations(small, starts, self.workers())
-            sols = small.multistart(starts)
-            sols = sorted(sols + independent.result(), key=solution_order)
+            # reaches basins the other misses: docs/global_search.md), in batches while more
+            # basins are likely (qftopt.synthesis.basins)
+            search = BasinSearch(Starts(small), self.workers())
+            sols = search.run()
             if not any(s.feasible for s in sols):
                 # nothing feasible from the minimizations: the least violation from every start,
                 # and a minimization from each design that meets the samples
-                for s in small.multistart(starts, least_violation=True):
+                for s in small.multistart(search.used, least_violation=True):
                     if s.t is not None and s.t <= 0:
                         sols.append(small.local_solve(s.x))
                 sols.sort(key=solution_order)
@@ -233,15 +232,22 @@ class Starts:
             return 1
         return opts.workers if opts.workers is not None else default_workers()
 
+    def degree_function(self):
+        """The stability degree (1/s) of a scaled design over the sampled members, as screened."""
+        ex = self.exchange
+        return ex.stability_set(ex.scaling.to_x(ex.initial_design())).degree
+
     def screened(self) -> tuple[list, list]:
         """The global phase: Sobol' points of the box scored on the sampled problem, and the
         ``starts`` selected from them (stable ones, and unstable ones to stabilize)."""
         ex = self.exchange
         lo, hi = ex.scaling.bounds()
-        xs = gs.sobol_points(lo, hi, ex.options.screen_points, ex.options.seed)
+        n = ex.options.screen_points
+        xs = gs.sobol_points(lo, hi, n if n is not None else screen_points(len(ex.scaling.names)), ex.options.seed)
         sset = ex.stability_set(ex.scaling.to_x(ex.initial_design()))
         if sset.fixed_unstable:
             return [], []
-        sc = gs.screen(xs, sset.degree, lambda x: -ex.worst_margin(x), lambda x: float(ex.objective(x)))
+        sc = screen_in_workers(xs, sset.degree, lambda x: -ex.worst_margin(x), lambda x: float(ex.objective(x)),
+                               self.workers(), serial=ex.nyquist is not None)
         self.screen = sc
         return gs.select(sc, lo, hi, ex.options.starts, max(ex.sigma, ex.degree_floor))

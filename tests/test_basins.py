@@ -24,7 +24,7 @@ def test_the_stopping_rule_of_boender_and_rinnooy_kan():
 
 
 def test_the_batches_grow_with_the_dimension():
-    assert [basins.max_batches(d) for d in (1, 2, 3, 4, 5, 6)] == [1, 1, 1, 2, 3, 4]
+    assert [basins.max_batches(d) for d in (1, 2, 3, 4, 5, 6)] == [1, 1, 2, 3, 4, 5]
 
 
 def test_the_next_starts_are_stable_least_violating_and_away_from_the_used_ones():

@@ -1,5 +1,6 @@
 """The global phase's independent local solves in worker processes: the same answer for any number."""
 
+import numpy as np
 import pytest
 
 import qftopt
@@ -33,3 +34,25 @@ def test_workers_must_be_a_whole_number_of_processes(workers):
     with pytest.raises(qftopt.SpecError) as info:
         qftopt.solve(SMALL, workers=workers)
     assert info.value.path == "solve.workers"
+
+
+def test_the_screening_in_parts_gives_the_scores_of_one_process():
+    from qftopt.synthesis import global_search as gs
+    from qftopt.synthesis.exchange import Exchange
+    from qftopt.synthesis.options import SolveOptions
+
+    ex = Exchange(qftopt.load_spec(SMALL), SolveOptions(reference_starts=False))
+    lo, hi = ex.scaling.bounds()
+    xs = gs.sobol_points(lo, hi, 2 * parallel.SCREEN_PART + 7, seed=0)
+    degree = ex.stability_set(ex.scaling.to_x(ex.initial_design())).degree
+
+    def violation(x):
+        return -ex.worst_margin(x)
+
+    def objective(x):
+        return float(ex.objective(x))
+
+    one = gs.screen(xs, degree, violation, objective)
+    cut = parallel.screen_in_workers(xs, degree, violation, objective, workers=2)
+    for field in ("x", "degree", "violation", "objective"):
+        np.testing.assert_array_equal(getattr(cut, field), getattr(one, field))

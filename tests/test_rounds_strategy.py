@@ -134,8 +134,10 @@ class StubExchange:
 
 
 class StubStarts:
-    def __init__(self, error=None):
+    def __init__(self, error=None, second_pass=()):
         self.error, self.screen, self.nyquist_missed = error, None, None
+        self.second_pass = [LocalSolution(x=np.array([k]), objective=k, feasible=True, worst_sample_margin_db=0.0,
+                                          stability_row=1.0) for k in second_pass]
 
     def stable(self):
         if self.error is not None:
@@ -278,3 +280,42 @@ def test_a_time_out_is_reported_as_such_and_never_as_a_verdict(spec):
     result = _rounds(spec, StubExchange([1.9], time_left=0.0)).run()
     # the first quick check fails, and the rounds stop on the clock
     assert result.status == "time_limit" and result.binding == [] and result.least_violation_db is None
+
+
+class SecondBasin(StubChecker):
+    """The verdict also accepts 1.2 ≤ k ≤ 1.5 (a cheaper basin the first search never reaches)."""
+
+    def __call__(self, spec, design, settings):
+        report = super().__call__(spec, design, settings)
+        k = design["k"]
+        report.worst_margin_db = max(report.worst_margin_db, min(k - 1.2, 1.5 - k))
+        return report
+
+
+class FromAnywhere(StubExchange):
+    """A local solve from 1.2 ≤ k < 1.8 stays where it starts (in the second basin where that is)."""
+
+    def local_solve(self, x0, *args, **kwargs):
+        sol = super().local_solve(x0, *args, **kwargs)
+        if 1.2 <= float(x0[0]) < 1.8:
+            sol.x, sol.objective = np.array([float(x0[0])]), float(x0[0])
+        return sol
+
+
+def test_a_cheaper_minimum_of_the_global_phase_gets_a_second_pass_and_wins(spec):
+    run = _rounds(spec, FromAnywhere([1.9, 2.0]), starts=StubStarts(second_pass=[1.3]))
+    run.checker = SecondBasin(spec.check.random_members)
+    result = run.run()
+    assert result.status == "verified" and result.objective == pytest.approx(1.3, abs=0)
+    assert result.report.design == {"k": 1.3}
+
+
+def test_a_second_pass_never_raises_the_answer(spec):
+    # 1.7 is cheaper than 2.0 but fails the verdict (no basin there): the answer stays 2.0;
+    # 2.5 is not cheaper and is not tried
+    run = _rounds(spec, FromAnywhere([1.9, 2.0]), starts=StubStarts(second_pass=[1.7, 2.5]))
+    result = run.run()
+    assert result.status == "verified" and result.objective == pytest.approx(2.0, abs=0)
+    assert result.report.design == {"k": 2.0}
+    assert all(e["design"]["k"] != 2.5 for e in run.rounds)
+

@@ -1,12 +1,22 @@
 """The global phase's multi-start on the reduced problem, in batches until no unseen basin is likely.
 
-The first batch is the screened starts (:meth:`~qftopt.synthesis.starts.Starts.stable`),
-minimized twice: with rows shared from start to start (a chain) and without
-(:mod:`qftopt.synthesis.parallel`). When its local optima suggest basins not seen yet, a further
-batch takes ``solve.starts`` more starts among the screened points that are stable and away
-from every start used so far, and minimizes from them the same two ways (the chain goes on
-with its rows). The screen and the number of batches grow with the dimension
-(:func:`screen_points`, :func:`max_batches`).
+The first batch is the screened starts (:meth:`~qftopt.synthesis.starts.Starts.stable`, on
+:attr:`SolveOptions.screen_points` points), minimized twice: with rows shared from start to
+start (a chain) and without (:mod:`qftopt.synthesis.parallel`). When its local optima suggest
+basins not seen yet, the search goes on, up to :func:`max_batches` batches in all:
+
+- a wider screen, of :func:`screen_points` points (more for more tunables), gives the second
+  batch: its own selection of starts (and the initial design), minimized the same two ways
+  with a chain of its own;
+- later batches take ``solve.starts`` more stable points of that screen, each a quarter of the
+  box away from every start used so far, and minimize from them the same two ways (the chain
+  goes on with its rows).
+
+The first batch's minima alone start the full problem, as before later batches existed; the
+later batches' best minima are kept for a second pass
+(:attr:`~qftopt.synthesis.starts.Starts.second_pass`): the exchange rounds minimize from each
+that is cheaper than the answer, and take the result only when the checker accepts it and it
+is cheaper still. So a later batch can lower an answer and never raise one.
 
 Whether to go on is the Bayesian stopping rule of Boender and Rinnooy Kan for multi-start
 methods (C. G. E. Boender, A. H. G. Rinnooy Kan, "Bayesian stopping rules for multistart global
@@ -57,19 +67,21 @@ SCREEN_CAP = 2048
 
 
 def screen_points(dimension: int) -> int:
-    """Points the global phase screens by default: :data:`~qftopt.synthesis.global_search.SCREEN_POINTS`
+    """Points of the global phase's wider screen: :data:`~qftopt.synthesis.global_search.SCREEN_POINTS`
     for one or two tunables, twice as many for each tunable more, at most :data:`SCREEN_CAP`.
 
     Measured without reference designs in design mode (docs/global_search.md): dcm-ka-w5-extended
-    (3 tunables) reaches 1295.93 from 512 points and 4881.66 from 256; acc90-toolbox-published
-    (4) 0.00123774 from 1024 and 0.00385083 from 256.
+    (3 tunables) reaches 1295.93 from a first screen of 512 points and 4881.66 from one of 256;
+    acc90-toolbox-published (4) 0.00123774 from 1024 and 0.00385083 from 256; but acc90-toolbox
+    (3) 0.0196742 from 512 and 0.0175103 from 256: the wider screen adds a batch, it does not
+    replace the first.
     """
     return min(gs.SCREEN_POINTS * 2 ** max(0, dimension - 2), SCREEN_CAP)
 
 
 def max_batches(dimension: int) -> int:
-    """Batches of the global phase at most: one, and one more per tunable beyond three."""
-    return 1 + max(0, dimension - 3)
+    """Batches of the global phase at most: one, and one more per tunable beyond two."""
+    return 1 + max(0, dimension - 2)
 
 
 class BasinSearch:
@@ -79,6 +91,8 @@ class BasinSearch:
     ----------
     starts : Starts
         The starts of the reduced problem's exchange (its first batch, and its screen).
+    wider : callable
+        ``wider(points)``: the starts of the same exchange on a screen of that many points.
     workers : int
         Processes for the independent minimizations.
 
@@ -91,28 +105,43 @@ class BasinSearch:
     batches : int
     """
 
-    def __init__(self, starts, workers: int):
-        self.starts, self.exchange, self.workers = starts, starts.exchange, workers
-        self.rows = [np.zeros(0, dtype=int) for _ in self.exchange.samples.sets]
+    def __init__(self, starts, wider, workers: int):
+        self.starts, self.wider, self.workers = starts, wider, workers
+        self.exchange = starts.exchange
+        self.rows = self._no_rows()
         self.used: list = []
         self.solutions: list = []
         self.batches = 0
 
-    def run(self) -> list:
-        """Batches while more minima are likely and the dimension allows; the solutions, best first.
+    def _no_rows(self) -> list:
+        return [np.zeros(0, dtype=int) for _ in self.exchange.samples.sets]
+
+    def run(self) -> tuple[list, list]:
+        """Batches while more minima are likely and the dimension allows.
 
         Returns
         -------
-        list of LocalSolution
+        first : list of LocalSolution
+            The first batch's solutions, best first: the global phase's answer as it was
+            before later batches existed.
+        later : list of LocalSolution
+            The later batches' solutions, best first: the designs of a second pass
+            (:attr:`~qftopt.synthesis.starts.Starts.second_pass`).
         """
-        batch = self.starts.stable()
         limit = max_batches(len(self.exchange.scaling.names))
+        batch = self.starts.stable()
+        first = None
         while batch:
             self._minimize(batch)
+            if first is None:
+                first = list(self.solutions)
             if self.batches >= limit or not self._more_likely():
                 break
-            batch = self._next_batch()
-        return sorted(self.solutions, key=solution_order)
+            batch = self._wider_batch() if self.batches == 1 else []
+            if not batch:
+                batch = self._next_batch()
+        first = first or []
+        return sorted(first, key=solution_order), sorted(self.solutions[len(first):], key=solution_order)
 
     def _minimize(self, batch: list) -> None:
         """Both paths from ``batch``: the chain here (its rows carried on), the rest in workers."""
@@ -125,6 +154,17 @@ class BasinSearch:
     def _more_likely(self) -> bool:
         feasible = [s.objective for s in self.solutions if s.feasible]
         return more_minima_likely(len(feasible), distinct_minima(feasible))
+
+    def _wider_batch(self) -> list:
+        """The starts of the wider screen, with a chain of their own."""
+        points = screen_points(len(self.exchange.scaling.names))
+        if self.starts.screen is None or points <= len(self.starts.screen.x):
+            return []
+        wider = self.wider(points)
+        batch = wider.stable_or_none()  # the initial design too: a search of its own
+        if batch:
+            self.starts, self.rows = wider, self._no_rows()
+        return batch
 
     def _next_batch(self) -> list:
         """``solve.starts`` more stable screened points, away from every start used so far."""

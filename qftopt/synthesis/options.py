@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from qftopt.synthesis import global_search as gs
+
 CERTIFY_BOXES = 400_000
 """Boxes of every certification of a certified synthesis together, by default (with the
 ``serial`` executor the certifier examined 699 to 425 228 boxes of the 15 posed problems of the
@@ -19,9 +21,9 @@ class SolveOptions:
     ----------
     starts : int
         Starts chosen by the global phase, besides the reference designs and initial values.
-    screen_points : int or None
-        Points of the box the global phase scores (a scrambled Sobol' sequence); default
-        :func:`qftopt.synthesis.basins.screen_points` of the number of tunables.
+    screen_points : int
+        Points of the box the global phase scores first (a scrambled Sobol' sequence); its
+        wider screen, when it goes on, has :func:`qftopt.synthesis.basins.screen_points`.
     seed : int
     max_rounds : int
         Exchange rounds.
@@ -73,7 +75,7 @@ class SolveOptions:
     """
 
     starts: int = 6
-    screen_points: int | None = None
+    screen_points: int = gs.SCREEN_POINTS
     seed: int = 0
     max_rounds: int = 12
     coarse_points_per_decade: int | None = None

@@ -108,7 +108,7 @@ class Phase(enum.Enum):
     """The phases of a synthesis run (:meth:`Rounds.search` steps through them).
 
     ``MINIMIZE`` → ``REFERENCES`` when a design meets the samples, else ``FEASIBILITY``;
-    ``REFERENCES`` → ``DONE``; ``FEASIBILITY`` → ``MINIMIZE_FEASIBLE`` when some start's least
+    ``REFERENCES`` → ``SECOND_PASS`` → ``DONE``; ``FEASIBILITY`` → ``MINIMIZE_FEASIBLE`` when some start's least
     violation reaches 0, else ``LEAST_VIOLATION``; ``MINIMIZE_FEASIBLE`` → ``DONE``, or
     ``LEAST_VIOLATION`` when it finds nothing; ``LEAST_VIOLATION`` → ``MINIMIZE_LEAST`` when the
     checker finds the least-violation design meets every spec, else ``DONE``;
@@ -117,6 +117,7 @@ class Phase(enum.Enum):
 
     MINIMIZE = "minimize"                    # multi-start, then exchange rounds
     REFERENCES = "references"                # never above a reference design the checker accepts
+    SECOND_PASS = "second_pass"              # from the global phase's later minima cheaper than the answer
     FEASIBILITY = "feasibility"              # least violation over the starts: are the samples feasible?
     MINIMIZE_FEASIBLE = "minimize_feasible"  # minimize from the feasible point found
     LEAST_VIOLATION = "least_violation"      # minimize the largest violation, with exchange rounds
@@ -238,6 +239,7 @@ class Rounds:
         if self.references is None:
             self.references = ReferenceChecks(self.spec, self.reference_settings, self.opts.parallel)
         steps = {Phase.MINIMIZE: self._phase_minimize, Phase.REFERENCES: self._phase_references,
+                 Phase.SECOND_PASS: self._phase_second_pass,
                  Phase.FEASIBILITY: self._phase_feasibility, Phase.MINIMIZE_FEASIBLE: self._phase_minimize_feasible,
                  Phase.LEAST_VIOLATION: self._phase_least_violation, Phase.MINIMIZE_LEAST: self._phase_minimize_least}
         phase = Phase.MINIMIZE
@@ -263,6 +265,10 @@ class Rounds:
 
     def _phase_references(self) -> Phase:
         self.x = self._not_above_references(self.x)
+        return Phase.SECOND_PASS
+
+    def _phase_second_pass(self) -> Phase:
+        self.x = self._second_pass(self.x)
         return Phase.DONE
 
     def _phase_feasibility(self) -> Phase:
@@ -361,7 +367,7 @@ class Rounds:
             return other
         return sol
 
-    def minimize(self, x_warm=None, local: bool = False):
+    def minimize(self, x_warm=None, local: bool = False, fallback: bool = True):
         """Multi-start, then exchange rounds; ``None`` when the samples admit no feasible design.
 
         Parameters
@@ -371,6 +377,8 @@ class Rounds:
             that may violate new samples, re-solved from there first, the multi-start only if
             that fails.
         local : bool
+        fallback : bool
+            With ``local``: the multi-start when the re-solve from ``x_warm`` fails (else ``None``).
 
         Returns
         -------
@@ -385,6 +393,8 @@ class Rounds:
         if local and x_warm is not None:
             sol = self._resolve(x_warm)
             x = sol.x if sol.feasible else None
+            if x is None and not fallback:
+                return None
         if x is None:
             sol = self._best(False, x_warm)
             if sol is None:
@@ -456,6 +466,26 @@ class Rounds:
             return x_new
         self.report = None  # judged again by the spec's checker settings in the result
         return x_ref
+
+    def _second_pass(self, x: np.ndarray) -> np.ndarray:
+        """The answer, or a cheaper one from the global phase's later minima.
+
+        Each minimum of the global phase's later batches (:attr:`Starts.second_pass`) cheaper
+        than the answer is re-solved on the samples so far and goes through the exchange rounds;
+        the cheapest design the mode's verdict accepts is the answer.
+        """
+        ex, mode = self.exchange, self.opts.mode
+        if x is None or not self.starts.second_pass or self.report is None or not _goal_met(self.report, mode):
+            return x
+        best, report = float(ex.objective(x)), self.report
+        for sol in self.starts.second_pass:
+            if not sol.objective < best - POLISH_RTOL * abs(best):
+                continue
+            x_new = self.minimize(sol.x, local=True, fallback=False)
+            if x_new is not None and _goal_met(self.report, mode) and float(ex.objective(x_new)) < best:
+                x, best, report = x_new, float(ex.objective(x_new)), self.report
+        self.report = report
+        return x
 
     def _phase1(self) -> LocalSolution | None:
         """The least-violation solution over the starts, when minimizing found nothing feasible.

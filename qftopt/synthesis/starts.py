@@ -18,7 +18,7 @@ from qftopt.spec import members as mem
 from qftopt.spec.format import MEASURED_KEY
 from qftopt.synthesis import global_search as gs
 from qftopt.synthesis import nyquist_start
-from qftopt.synthesis.basins import BasinSearch, screen_points
+from qftopt.synthesis.basins import BasinSearch
 from qftopt.synthesis.exchange import Exchange, canonical_order, solution_order
 from qftopt.synthesis.nlp_stability import maximize_degree
 from qftopt.synthesis.parallel import default_workers, screen_in_workers
@@ -60,6 +60,8 @@ class Starts:
     Parameters
     ----------
     exchange : Exchange
+    screen_points : int or None
+        Points the global phase screens (default :attr:`SolveOptions.screen_points`).
 
     Attributes
     ----------
@@ -69,11 +71,17 @@ class Starts:
         Fewest sampled members left with the wrong Nyquist count, once searched.
     best_degree : tuple
         ``(degree, x)``: the best stability degree (1/s) a start reached, and that start.
+    second_pass : list of LocalSolution
+        Minima of the global phase's later batches (:mod:`qftopt.synthesis.basins`), best
+        first, distinct from the starts: the exchange rounds try each that is cheaper than
+        their answer.
     """
 
-    def __init__(self, exchange: Exchange):
+    def __init__(self, exchange: Exchange, screen_points: int | None = None):
         self.exchange = exchange
+        self.screen_points = exchange.options.screen_points if screen_points is None else screen_points
         self.screen = None
+        self.second_pass: list = []
         self.nyquist_missed = None
         self.best_degree: tuple = (-np.inf, None)
         self._stable = None
@@ -160,6 +168,13 @@ class Starts:
         self._stable = canonical_order(unique)
         return self._stable
 
+    def stable_or_none(self) -> list:
+        """:meth:`stable`, or no start where no start can be made stable."""
+        try:
+            return self.stable()
+        except NoStabilizer:
+            return []
+
     def all(self) -> list[np.ndarray]:
         """Reference designs (with ``reference_starts``), the initial values and the screened
         points of the global phase.
@@ -204,24 +219,21 @@ class Starts:
             # both paths of the multi-start: with rows shared between starts and without (each
             # reaches basins the other misses: docs/global_search.md), in batches while more
             # basins are likely (qftopt.synthesis.basins)
-            search = BasinSearch(Starts(small), self.workers())
-            sols = search.run()
+            first = Starts(small)
+            search = BasinSearch(first, lambda points: Starts(small, points), self.workers())
+            sols, later = search.run()
             if not any(s.feasible for s in sols):
                 # nothing feasible from the minimizations: the least violation from every start,
                 # and a minimization from each design that meets the samples
-                for s in small.multistart(search.used, least_violation=True):
+                for s in small.multistart(first.stable(), least_violation=True):
                     if s.t is not None and s.t <= 0:
                         sols.append(small.local_solve(s.x))
                 sols.sort(key=solution_order)
         except NoStabilizer:
             return None
         ex.iterations += small.iterations
-        kept = []
-        for s in sols:  # feasible first, by objective; then by violation
-            if len(kept) >= GLOBAL_KEEP or (kept and not s.feasible):
-                break
-            if not any(np.allclose(s.x, y, rtol=1e-6, atol=1e-6) for y in kept):
-                kept.append(s.x)
+        kept = [s.x for s in _best_distinct(sols, [])]
+        self.second_pass = _best_distinct([s for s in later if s.feasible], kept)
         return kept
 
     def workers(self) -> int:
@@ -242,8 +254,7 @@ class Starts:
         ``starts`` selected from them (stable ones, and unstable ones to stabilize)."""
         ex = self.exchange
         lo, hi = ex.scaling.bounds()
-        n = ex.options.screen_points
-        xs = gs.sobol_points(lo, hi, n if n is not None else screen_points(len(ex.scaling.names)), ex.options.seed)
+        xs = gs.sobol_points(lo, hi, self.screen_points, ex.options.seed)
         sset = ex.stability_set(ex.scaling.to_x(ex.initial_design()))
         if sset.fixed_unstable:
             return [], []
@@ -251,3 +262,17 @@ class Starts:
                                self.workers(), serial=ex.nyquist is not None)
         self.screen = sc
         return gs.select(sc, lo, hi, ex.options.starts, max(ex.sigma, ex.degree_floor))
+
+
+def _best_distinct(sols: list, avoid: list) -> list:
+    """At most :data:`GLOBAL_KEEP` solutions of ``sols`` (best first), feasible first and the
+    infeasible only when none is, each distinct from the others and from the designs ``avoid``
+    (within 1e-6)."""
+    kept: list = []
+    for s in sols:
+        if len(kept) >= GLOBAL_KEEP or (kept and not s.feasible):
+            break
+        if not any(np.allclose(s.x, y, rtol=1e-6, atol=1e-6) for y in [k.x for k in kept] + list(avoid)):
+            kept.append(s)
+    return kept
+

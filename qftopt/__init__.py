@@ -18,8 +18,8 @@ language, exact zero/pole/gain), :mod:`~qftopt.kinds` (what each spec kind means
 expansion, margins, NLP rows, enclosures), :mod:`~qftopt.spec` (format, structures, the family),
 :mod:`~qftopt.evaluate` (responses), :mod:`~qftopt.verify` (the checker),
 :mod:`~qftopt.synthesis` (CasADi NLP, Ipopt, rounds), :mod:`~qftopt.views` (bounds,
-prefilter, time domain, plots, text), :mod:`~qftopt.models` and :mod:`~qftopt.simulate` (the
-nonlinear servo), :mod:`~qftopt.report`, :mod:`~qftopt.cli`.
+prefilter, time domain, plots, text), :mod:`~qftopt.validation` (the hook to nonlinear models),
+:mod:`~qftopt.servo` (the paper's nonlinear servo), :mod:`~qftopt.report`, :mod:`~qftopt.cli`.
 """
 
 from qftopt.verify.check import CheckReport, check as _check
@@ -37,8 +37,8 @@ def check(spec, design, settings=None, extra_members=None, *, certify=False, cer
     (:func:`qftopt.certify.certify`; ``report.certificate``).
 
     A certificate that says *certified* where the sampled checker found a failing member would
-    contradict itself; it is then reported *undecided* with a note (it cannot happen when the
-    enclosures are right, as every sampled member lies in the box).
+    contradict itself; it is then reported *undecided* with a note
+    (:meth:`qftopt.certify.Certificate.withdraw_if_contradicted`).
     """
     report = _check(spec, design, settings, extra_members)
     if certify:
@@ -46,10 +46,7 @@ def check(spec, design, settings=None, extra_members=None, *, certify=False, cer
 
         cert = _certify(spec, design, certify_settings, executor=executor,
                         tolerance_db=report.tolerance_db)
-        if cert.status == "certified" and not report.verified:
-            cert.status = "undecided"
-            cert.notes.append("the sampled checker found a failing member: the certificate is withdrawn")
-        report.certificate = cert
+        report.certificate = cert.withdraw_if_contradicted(report)
     return report
 
 
@@ -84,6 +81,10 @@ def solve(spec, progress=None, **options):
     elif progress is not None and not callable(progress):
         raise SpecError(f"expected True, False, None or a function of one round's dict, got "
                         f"{type(progress).__name__}", "solve.progress", file=spec.file)
+    if options.get("certify"):  # a tolerance the certifier refuses is refused before the solve
+        from qftopt.certify.run import certification_tolerance
+
+        certification_tolerance(spec)
     result = _solve(spec, progress=progress, **options)
     result.at_box_limits = at_box_limits(spec, result.design)
     return result

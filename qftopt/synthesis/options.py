@@ -43,7 +43,8 @@ class SolveOptions:
         Called with a dict per round.
     parallel : bool
         Judge the reference designs in a second process while optimizing, and run the global
-        phase's independent local solves in other processes (:mod:`qftopt.synthesis.parallel`).
+        phase's starts without shared rows in forked workers while this process runs those with
+        shared rows (:class:`qftopt.common.workers.Forked`).
     workers : int or None
         With ``parallel``: processes for those local solves, this one included (default: one
         per core). The answer is the same for any number.

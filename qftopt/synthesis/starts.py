@@ -14,14 +14,15 @@ import dataclasses
 
 import numpy as np
 
+from qftopt.common.workers import default_workers
 from qftopt.spec import members as mem
 from qftopt.spec.format import MEASURED_KEY
 from qftopt.synthesis import global_search as gs
 from qftopt.synthesis import nyquist_start
 from qftopt.synthesis.basins import BasinSearch
 from qftopt.synthesis.exchange import Exchange, canonical_order, solution_order
+from qftopt.synthesis.nlp import worst_margins
 from qftopt.synthesis.nlp_stability import maximize_degree
-from qftopt.synthesis.parallel import default_workers, screen_in_workers
 
 GLOBAL_KEEP = 3
 """Local optima of the global phase's reduced problem that start the full problem."""
@@ -258,8 +259,8 @@ class Starts:
         sset = ex.stability_set(ex.scaling.to_x(ex.initial_design()))
         if sset.fixed_unstable:
             return [], []
-        sc = screen_in_workers(xs, sset.degree, lambda x: -ex.worst_margin(x), lambda x: float(ex.objective(x)),
-                               self.workers(), serial=ex.nyquist is not None)
+        sc = gs.screen(xs, sset.degree, lambda x: -ex.worst_margin(x), lambda x: float(ex.objective(x)),
+                       getattr(sset, "degrees", None), lambda xs: -worst_margins(ex.samples.sets, xs))
         self.screen = sc
         return gs.select(sc, lo, hi, ex.options.starts, max(ex.sigma, ex.degree_floor))
 

@@ -23,7 +23,8 @@ import numpy as np  # noqa: E402
 
 from qftopt.views.bounds import Bounds  # noqa: E402
 from qftopt.common.output import write_text  # noqa: E402
-from qftopt.evaluate.response import bound_response, db, frequency_response  # noqa: E402
+from qftopt.evaluate.response import allowed_db, bound_response, db, frequency_response  # noqa: E402
+from qftopt.kinds import kind_of  # noqa: E402
 from qftopt.spec.format import Spec, log_grid  # noqa: E402
 from qftopt.views.settings import ViewSettings, nichols_phase, nominal_loop, resolve  # noqa: E402
 from qftopt.views.text import scaled_unit  # noqa: E402
@@ -131,15 +132,26 @@ def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
     fig, ax = plt.subplots(figsize=(9, 6.5))
     colors = _colors(len(bounds.omega))
     periods = range(int(np.floor(lo / 360.0)) + 1, int(np.ceil(hi / 360.0)) + 1)  # bounds on (-360, 0] + 360 k
+    band = FORBIDDEN_BAND * (st.magnitude_range_db[1] - st.magnitude_range_db[0])
+    window = (lo, hi) + tuple(st.magnitude_range_db)
+    rows = int(np.ceil((len(bounds.omega) + 1) / 2))  # the legend's rows (two columns), lower left
+    placed = [(0.0, 0.0, 0.46, 0.045 * rows + 0.03)]  # boxes (axes fraction) the labels keep clear of
+    labels = []
     for b, c in zip(bounds.intersection, colors):
         dist = b.distance_db(mags)
         if np.all(dist > 0):
             continue
         for k in periods:
             cs = ax.contour(b.phase_deg + 360.0 * k, mags, dist.T, levels=[0.0], colors=[c], linewidths=1.6)
+            # a strip along the bound on its forbidden side: each bound shows which side it forbids
+            ax.contourf(b.phase_deg + 360.0 * k, mags, dist.T, levels=[-band, 0.0], colors=[c], alpha=0.3)
             if k == 0 or len(periods) == 1:
-                ax.clabel(cs, fmt={0.0: f"B({b.omega:g})"}, fontsize=8, inline=True)
-            ax.contourf(b.phase_deg + 360.0 * k, mags, dist.T, levels=[-1e4, 0.0], colors=[c], alpha=0.06)
+                label = _place_label(cs, f"B({b.omega:g})", window, placed)
+                if label is not None:
+                    ax.text(label[0], label[1], label[2], color=c, fontsize=8, ha="center", va="center", zorder=5,
+                            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85})
+                    labels.append(label)
+    ax.fill_between([], [], color="0.5", alpha=0.3, label="forbidden side of each bound (strip)")
     ax.plot(ph, mg, "k-", lw=1.8, label="nominal loop $L_{0}(j\\omega)$")
     markers = []
     for om, p, m, c in zip(bounds.omega, mph, db(lm), colors):
@@ -153,20 +165,61 @@ def nichols(spec: Spec, design: dict, bounds: Bounds, title: str = "",
     ax.set_title(title or "QFT bounds B(ω) and nominal loop (shaded: forbidden side)")
     ax.legend(loc="lower left", fontsize=8, ncol=2)
     fixed_layout(fig, left=0.8, right=0.2, bottom=0.6, top=0.4)
-    return fig, {"phase_deg": ph, "mag_db": mg, "omega": w, "markers": markers, "phase_window": (lo, hi)}
+    return fig, {"phase_deg": ph, "mag_db": mg, "omega": w, "markers": markers, "phase_window": (lo, hi),
+                 "labels": labels, "forbidden_band_db": band}
+
+
+FORBIDDEN_BAND = 0.03
+"""Width of a bound's forbidden-side strip on the Nichols chart, as a fraction of its magnitude axis."""
+
+LABEL_POINTS = (0.62 * 8, 13.0)
+"""A bound label's size per character (width) and its height, points (8-point text in its box)."""
+
+
+def _place_label(cs, text: str, window: tuple, placed: list):
+    """Where a bound's label goes: the point of its contour ``cs`` farthest from the boxes already
+    ``placed`` (axes fractions, updated), as ``(phase, dB, text)``; ``None`` if the bound is not
+    in the ``window`` (phase lo, hi, dB lo, hi).
+
+    The label's box is estimated from its characters and the chart's axes (8 × 5.5 in), no text
+    is measured; the boxes of two labels overlap unless their centres are half their widths (or
+    heights) apart, which the choice keeps whenever the contour leaves room."""
+    lo, hi, mlo, mhi = window
+    verts = np.concatenate([p.vertices for p in cs.get_paths() if len(p.vertices)] or [np.zeros((0, 2))])
+    if not len(verts):
+        return None
+    u, v = (verts[:, 0] - lo) / (hi - lo), (verts[:, 1] - mlo) / (mhi - mlo)
+    inside = (u > 0.04) & (u < 0.96) & (v > 0.04) & (v < 0.96)
+    if not inside.any():
+        return None
+    verts, u, v = verts[inside], u[inside], v[inside]
+    step = max(1, len(u) // 400)
+    verts, u, v = verts[::step], u[::step], v[::step]
+    w, h = LABEL_POINTS[0] * len(text) / (8.0 * 72.0), LABEL_POINTS[1] / (5.5 * 72.0)
+    room = np.full(len(u), np.inf)
+    for (bu, bv, bw, bh) in placed:  # separation in half-sizes: ≥ 1 keeps the boxes apart
+        du = np.abs(u - (bu + bw / 2)) / ((w + bw) / 2)
+        dv = np.abs(v - (bv + bh / 2)) / ((h + bh) / 2)
+        room = np.minimum(room, np.maximum(du, dv))
+    i = int(np.argmax(room))
+    placed.append((u[i] - w / 2, v[i] - h / 2, w, h))
+    return float(verts[i, 0]), float(verts[i, 1]), text
 
 
 def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
              settings: ViewSettings | None = None, points_per_decade: int = 60):
     """Closed-loop magnitude families (shaded envelope over members) against each spec bound.
 
-    One panel per spec; a spread spec gets its spread against the allowed spread and, with a
-    prefilter, the envelope of ``|F·T|`` against ``|T_U|`` and ``|T_L|``.
+    One panel per spec, drawn as its kind states its bounds: the envelope over members
+    against the bound(s) on ``|f|``, or, for a kind whose bounds hold for a fitted prefilter
+    (a spread), the spread against the allowed spread and, with a prefilter, the envelope of
+    ``|F·T|`` against ``|T_U|`` and ``|T_L|``.
 
     Returns
     -------
     fig, data : Figure, dict
-        ``data[spec name]``: ``omega``, ``max_db``, ``min_db``, ``bound_db`` (or ``allowed_db``).
+        ``data[spec name]``: ``omega``, ``max_db``, ``min_db``, ``bound_db`` (one bound) or
+        ``upper_db`` and ``lower_db`` (two), or ``spread_db`` and ``allowed_db``.
     """
     st = resolve(spec, settings)
     design = spec.validate_design(design)
@@ -184,8 +237,10 @@ def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
         ax = axes[k]
         k += 1
         name = f"{item.label} {item.name}".strip()
-        if item.kind == "spread":
-            allowed = db(bound_response(spec, item.upper, w)) - db(bound_response(spec, item.lower, w))
+        kind = kind_of(item)
+        envelope = kind.envelope(item)
+        if kind.fits_prefilter:
+            allowed = allowed_db(spec, item, w)
             ax.plot(w, hi - lo, "C0", lw=1.5, label="spread max−min |T| over members")
             ax.plot(w, allowed, "r--", lw=1.5, label="allowed |T_U|/|T_L|")
             ax.set_ylabel("spread (dB)")
@@ -195,8 +250,8 @@ def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
                 k += 1
                 fdb = db(prefilter(1j * w))
                 ax2.fill_between(w, lo + fdb, hi + fdb, color="C0", alpha=0.35, label="|F·T| over members")
-                ax2.plot(w, db(bound_response(spec, item.upper, w)), "r--", label="|T_U|")
-                ax2.plot(w, db(bound_response(spec, item.lower, w)), "m--", label="|T_L|")
+                ax2.plot(w, db(bound_response(spec, envelope["upper"], w)), "r--", label="|T_U|")
+                ax2.plot(w, db(bound_response(spec, envelope["lower"], w)), "m--", label="|T_L|")
                 ax2.set_xscale("log")
                 ax2.set_xlabel("frequency ω (rad/s)")
                 ax2.set_ylabel("magnitude (dB)")
@@ -204,11 +259,15 @@ def families(spec: Spec, design: dict, family, prefilter=None, title: str = "",
                 ax2.legend(fontsize=8)
                 data["absolute_tracking"] = {"omega": w, "max_db": hi + fdb, "min_db": lo + fdb}
         else:
-            bound = db(bound_response(spec, item.bound, w))
             ax.fill_between(w, lo, hi, color="C0", alpha=0.35, label=f"|{item.expr_name}| over {len(family)} members")
-            ax.plot(w, bound, "r--", lw=1.5, label=f"bound ({item.kind})")
             ax.set_ylabel(f"|{item.expr_name}(jω)| (dB)")
-            data[item.name] = {"omega": w, "max_db": hi, "min_db": lo, "bound_db": bound}
+            data[item.name] = {"omega": w, "max_db": hi, "min_db": lo}
+            for side in ("upper", "lower"):
+                if side in envelope:
+                    bound = db(bound_response(spec, envelope[side], w))
+                    style = "m--" if side == "lower" and len(envelope) == 2 else "r--"
+                    ax.plot(w, bound, style, lw=1.5, label=f"bound ({item.kind})")
+                    data[item.name]["bound_db" if len(envelope) == 1 else f"{side}_db"] = bound
         ax.set_xscale("log")
         ax.set_xlabel("frequency ω (rad/s)")
         ax.set_title(name, fontsize=10)
@@ -237,7 +296,9 @@ def _pade_note(spec: Spec) -> str:
 def steps(spec: Spec, figures: dict, title: str = "", settings: ViewSettings | None = None):
     """Step responses, one column per design: reference step (with its prefilter) against the
     T_L and T_U steps, and the unit disturbance step, labelled with the output and units of
-    the spec's views (``views.output_name``, ``output_unit``, ``disturbance_unit``).
+    the spec's views (``views.output_name``, ``output_unit``, ``disturbance_unit``). Each
+    design has its own time axis (its simulated time, or ``views.step_plot_duration`` if
+    shorter): a fast design is not squeezed into a slow one's seconds.
 
     Parameters
     ----------
@@ -255,9 +316,9 @@ def steps(spec: Spec, figures: dict, title: str = "", settings: ViewSettings | N
         f"{out} ({dunit} per unit disturbance)" if dunit else f"{out} (per unit disturbance)")
     names = list(figures)
     fig, axes = plt.subplots(2, len(names), figsize=(5.2 * len(names), 7), squeeze=False, sharey="row")
-    tmax = max(f.t[-1] for f in figures.values())
     for j, name in enumerate(names):
         f = figures[name]
+        tmax = f.t[-1]
         ax = axes[0, j]
         if f.reference is not None:
             ax.fill_between(f.t, f.reference.min(axis=0), f.reference.max(axis=0), color="C0", alpha=0.35,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from qftopt import load_spec
-from qftopt.common.forked import Forked
+from qftopt.common.workers import Forked, fork_map
 from qftopt.synthesis.exchange import Exchange
 from qftopt.synthesis.options import SolveOptions
 from qftopt.synthesis.starts import Starts
@@ -40,6 +40,38 @@ def test_an_exception_of_a_call_is_raised_by_results_and_no_items_is_fine():
     with pytest.raises(ValueError, match="three"):
         Forked(_fails_on_three, [1, 2, 3, 4]).results()
     assert Forked(_fails_on_three, []).results() == []
+
+
+def _dies_in_a_worker(x):
+    if os.getpid() != PARENT:
+        os._exit(1)  # the worker process is lost, as to a crash or a kill
+    return -x
+
+
+PARENT = os.getpid()
+
+
+def test_an_exception_in_a_worker_is_not_run_again_here():
+    calls = []
+
+    def fails(x):
+        calls.append(x)  # seen here only when the call runs here
+        raise ValueError(f"item {x}")
+
+    with pytest.raises(ValueError, match="item 0"):
+        Forked(fails, [0, 1], workers=2).results()
+    assert calls == []
+
+
+def test_a_lost_worker_is_reported_and_its_calls_run_here():
+    with pytest.warns(RuntimeWarning, match="worker process was lost"):
+        out = Forked(_dies_in_a_worker, [1, 2, 3], workers=2).results()
+    assert out == [-1, -2, -3]
+
+
+def test_fork_map_with_one_worker_runs_here_and_forked_with_one_runs_beside():
+    assert fork_map(lambda x: os.getpid(), [1, 2], workers=1) == [os.getpid()] * 2
+    assert Forked(lambda x: os.getpid(), [1, 2], workers=1).results()[0] != os.getpid()
 
 
 def test_the_global_phase_is_the_same_in_forked_workers_and_here():

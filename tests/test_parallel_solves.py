@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import qftopt
-from qftopt.synthesis import parallel
+from qftopt.synthesis import basins
 from servo_spec import SMALL
 from test_budgets import _without_timings
 
@@ -14,13 +14,13 @@ GRID = dict(SMALL, sampling={"grid": {"K": 4, "tau": 5}}, solve={"starts": 2, "s
 
 def test_one_and_three_workers_give_the_same_json(monkeypatch):
     pools = []
-    real = parallel.ProcessPoolExecutor
+    real = basins.Forked
 
-    def counting(*args, **kwargs):
-        pools.append(kwargs.get("max_workers"))
-        return real(*args, **kwargs)
+    def counting(fn, items, workers=None):
+        pools.append(workers)
+        return real(fn, items, workers)
 
-    monkeypatch.setattr(parallel, "ProcessPoolExecutor", counting)
+    monkeypatch.setattr(basins, "Forked", counting)
     serial = qftopt.solve(GRID, reference_starts=False, workers=1)
     assert pools == []
     forked = qftopt.solve(GRID, reference_starts=False, workers=3)
@@ -35,24 +35,3 @@ def test_workers_must_be_a_whole_number_of_processes(workers):
         qftopt.solve(SMALL, workers=workers)
     assert info.value.path == "solve.workers"
 
-
-def test_the_screening_in_parts_gives_the_scores_of_one_process():
-    from qftopt.synthesis import global_search as gs
-    from qftopt.synthesis.exchange import Exchange
-    from qftopt.synthesis.options import SolveOptions
-
-    ex = Exchange(qftopt.load_spec(SMALL), SolveOptions(reference_starts=False))
-    lo, hi = ex.scaling.bounds()
-    xs = gs.sobol_points(lo, hi, 2 * parallel.SCREEN_PART + 7, seed=0)
-    degree = ex.stability_set(ex.scaling.to_x(ex.initial_design())).degree
-
-    def violation(x):
-        return -ex.worst_margin(x)
-
-    def objective(x):
-        return float(ex.objective(x))
-
-    one = gs.screen(xs, degree, violation, objective)
-    cut = parallel.screen_in_workers(xs, degree, violation, objective, workers=2)
-    for field in ("x", "degree", "violation", "objective"):
-        np.testing.assert_array_equal(getattr(cut, field), getattr(one, field))

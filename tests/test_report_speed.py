@@ -1,6 +1,6 @@
 """The views' speed-ups keep their results: every figure drawn once (the report embeds the very
 PNG bytes of the files), and the analyses, figures and nonlinear simulations in forked worker
-processes (:func:`qftopt.common.pool.fork_map`) give what the serial path gives, bit for bit.
+processes (:func:`qftopt.common.workers.fork_map`) give what the serial path gives, bit for bit.
 """
 
 import base64

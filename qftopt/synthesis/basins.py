@@ -2,7 +2,8 @@
 
 The first batch is the screened starts (:meth:`~qftopt.synthesis.starts.Starts.stable`, on
 :attr:`SolveOptions.screen_points` points), minimized twice: with rows shared from start to
-start (a chain) and without (:mod:`qftopt.synthesis.parallel`). When its local optima suggest
+start (a chain) here and without in forked workers meanwhile (:meth:`BasinSearch.minimize`).
+When its local optima suggest
 basins not seen yet, the search goes on, up to :func:`max_batches` batches in all:
 
 - a wider screen, of :func:`screen_points` points (more for more tunables), gives the second
@@ -31,9 +32,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from qftopt.common.workers import Forked
 from qftopt.synthesis import global_search as gs
 from qftopt.synthesis.exchange import canonical_order, solution_order
-from qftopt.synthesis.parallel import IndependentMinimizations
 
 DISTINCT_RTOL = 1e-6
 """Two feasible local minima are distinct when their objectives differ by more than this (relative)."""
@@ -94,7 +95,7 @@ class BasinSearch:
     wider : callable
         ``wider(points)``: the starts of the same exchange on a screen of that many points.
     workers : int
-        Processes for the independent minimizations.
+        Processes for the independent minimizations, this one included.
 
     Attributes
     ----------
@@ -144,12 +145,27 @@ class BasinSearch:
         return sorted(first, key=solution_order), sorted(self.solutions[len(first):], key=solution_order)
 
     def _minimize(self, batch: list) -> None:
-        """Both paths from ``batch``: the chain here (its rows carried on), the rest in workers."""
-        independent = IndependentMinimizations(self.exchange, batch, self.workers)
-        chain = self.exchange.multistart(batch, rows=self.rows)
-        self.solutions += chain + independent.result()
+        """Both paths from ``batch``: the chain here (its rows carried on), the starts without
+        shared rows in forked workers meanwhile (:meth:`forks`); their solutions and Ipopt
+        iterations are those of the serial path, whatever the number of workers."""
+        ex = self.exchange
+        apart = Forked(ex.unshared_start, batch, self.workers - 1) if self.forks() else None
+        chain = ex.multistart(batch, rows=self.rows)
+        unshared = apart.results() if apart is not None else [ex.unshared_start(x) for x in batch]
+        for _, iterations in unshared:
+            ex.iterations += iterations
+        self.solutions += chain + sorted((s for found, _ in unshared for s in found), key=solution_order)
         self.used += batch
         self.batches += 1
+
+    def forks(self) -> bool:
+        """Whether the minimizations without shared rows run in workers: with more than one
+        process, and not where one solve changes the next (a loop judged by its Nyquist count
+        keeps the designs it has seen as references for its rows,
+        :meth:`~qftopt.synthesis.nyquist_rows.NyquistModel.remember`) or where the clock
+        decides (``solve.max_seconds``)."""
+        ex = self.exchange
+        return self.workers > 1 and ex.nyquist is None and ex.options.max_seconds is None
 
     def _more_likely(self) -> bool:
         feasible = [s.objective for s in self.solutions if s.feasible]

@@ -238,7 +238,7 @@ class Exchange:
 
     def unshared_start(self, x0: np.ndarray) -> tuple[list, int]:
         """``multistart([x0], share=False)`` and its Ipopt iterations, which it leaves uncounted
-        here (a task of :class:`~qftopt.common.forked.Forked`; the caller adds them)."""
+        here (a task of :class:`~qftopt.common.workers.Forked`; the caller adds them)."""
         before = self.iterations
         out = self.multistart([x0], share=False)
         iterations, self.iterations = self.iterations - before, before

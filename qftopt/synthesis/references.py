@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from qftopt.common.workers import Forked
 from qftopt.spec.format import CheckSettings, Spec
 from qftopt.verify.check import check_many
 
@@ -23,31 +24,17 @@ class ReferenceChecks:
 
     def __init__(self, spec: Spec, settings: CheckSettings, parallel: bool):
         self.spec, self.settings = spec, settings
-        self.future = None
-        self.pool = None
         self._reports = None
+        self.apart = None
         if parallel and spec.reference_designs:
-            try:
-                import multiprocessing
-                from concurrent.futures import ProcessPoolExecutor
+            self.apart = Forked(self._judge, [None], workers=1)
 
-                self.pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
-                self.future = self.pool.submit(check_many, spec, spec.reference_designs, settings)
-            except (OSError, ValueError, RuntimeError):  # no fork here: serial fallback
-                self.pool = self.future = None
+    def _judge(self, _=None) -> dict:
+        return check_many(self.spec, self.spec.reference_designs, self.settings)
 
     def result(self) -> dict:
         """Name → CheckReport of every reference design (computed once)."""
-        if self._reports is not None:
-            return self._reports
-        if self.future is not None:
-            try:
-                self._reports = self.future.result()
-            except Exception:  # worker lost (e.g. interrupted): judge them here instead
-                pass
-            finally:
-                self.pool.shutdown(wait=True, cancel_futures=True)
-                self.future = None
         if self._reports is None:
-            self._reports = check_many(self.spec, self.spec.reference_designs, self.settings)
+            self._reports = self.apart.results()[0] if self.apart is not None else self._judge()
+            self.apart = None
         return self._reports

@@ -245,11 +245,6 @@ class Starts:
             return 1
         return opts.workers if opts.workers is not None else default_workers()
 
-    def degree_function(self):
-        """The stability degree (1/s) of a scaled design over the sampled members, as screened."""
-        ex = self.exchange
-        return ex.stability_set(ex.scaling.to_x(ex.initial_design())).degree
-
     def screened(self) -> tuple[list, list]:
         """The global phase: Sobol' points of the box scored on the sampled problem, and the
         ``starts`` selected from them (stable ones, and unstable ones to stabilize)."""

@@ -74,7 +74,7 @@ def screen_points(dimension: int) -> int:
     Measured without reference designs in design mode (docs/global_search.md): dcm-ka-w5-extended
     (3 tunables) reaches 1295.93 from a first screen of 512 points and 4881.66 from one of 256;
     acc90-toolbox-published (4) 0.00123774 from 1024 and 0.00385083 from 256; but acc90-toolbox
-    (3) 0.0196742 from 512 and 0.0175103 from 256: the wider screen adds a batch, it does not
+    (4) 0.0196742 from 512 and 0.0175103 from 256: the wider screen adds a batch, it does not
     replace the first.
     """
     return min(gs.SCREEN_POINTS * 2 ** max(0, dimension - 2), SCREEN_CAP)

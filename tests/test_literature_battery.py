@@ -140,3 +140,12 @@ def test_maglev_upper_extended_has_no_design_in_one_zero_and_one_pole():
     r = qftopt.solve(_spec("maglev-upper-extended-1z1p"), reference_starts=False)
     assert r.status == "not_found" and r.least_violation_db > 1.0
     assert r.binding and r.binding[0]["spec"] == "stability"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["dcm-ka-w5-extended", "maglev-upper-extended"])
+def test_the_global_phase_reaches_qftbx_extended_gain_in_design_mode_without_reference_starts(name):
+    # QFTbx's certified-minimum extended controllers (kc = 1298.93 and 38.4827, the specs'
+    # reference design qftbx_extended): one batch of 256 screened points ended at 4881.66 and
+    # 70.5994; the wider screen's batch and the second pass reach them (docs/global_search.md)
+    _assert_design_mode_against_qftbx(_spec(name), "qftbx_extended")

@@ -139,16 +139,21 @@ class Zpk:
                 yield rows[a:a + step], zeros[a:a + step], poles[a:a + step]
 
 
-def _fold(acc: np.ndarray, den: np.ndarray, tmp: np.ndarray, zeros: list, poles: list) -> np.ndarray:
+def _fold(acc: np.ndarray, den: np.ndarray, tmp: np.ndarray, zeros: list, poles: list,
+          ones: bool = False) -> np.ndarray:
     """``acc · Π zero factors / Π pole factors`` in place, zero and pole factors alternating.
 
     Each factor is ``(degree, fill)``, ``fill(out)`` writing it into ``out`` and returning it.
     The pole factors multiply ``den``, which divides ``acc`` once their degrees reach
     :data:`POLES_PER_DIVISION` and at the end (one division instead of one per pole).
+    With ``ones``, ``acc`` stands for ones and the first zero factor is written into it (the
+    same values as ``1 ·`` that factor, one pass over the block fewer); its contents are not read.
     """
     pending = 0  # root degree of the poles multiplied into ``den`` since the last division
     for j in range(max(len(zeros), len(poles))):
-        if j < len(zeros):
+        if j == 0 and ones and zeros:
+            zeros[0][1](acc)
+        elif j < len(zeros):
             acc *= zeros[j][1](tmp)
         if j < len(poles):
             degree, fill = poles[j]
@@ -436,10 +441,11 @@ def magnitude_extremes(tf: Zpk, omega: np.ndarray, visit=None) -> tuple:
     imax, imin = np.full(m, len(tf), dtype=np.int64), np.full(m, len(tf), dtype=np.int64)
     cols = np.arange(m)
     for rows, block in _magnitude_blocks(tf, omega):
-        if np.isnan(block).any() or np.isposinf(block).any():
-            return fmax, imax, fmin, imin, False
         j = block.argmax(axis=0)
         v, r = block[j, cols], rows[j]
+        # argmax picks a column's first nan, else its +inf: the column maxima tell the block is finite
+        if np.isnan(v).any() or np.isposinf(v).any():
+            return fmax, imax, fmin, imin, False
         jj = block.argmin(axis=0)
         vv, rr = block[jj, cols], rows[jj]
         if visit is not None:
@@ -468,13 +474,14 @@ def _magnitude_blocks(tf: Zpk, omega: np.ndarray):
         for a in range(0, len(r), step):
             rows = r[a:a + step]
             acc, den, tmp, aux = buffers[:, :len(rows)]
-            acc.fill(1.0)
+            if not zero_factors:
+                acc.fill(1.0)
 
             def factors(listed):
                 return [(f[0], lambda out, f=f: _factor(f, a, step, omega, w2, out, aux)) for f in listed]
 
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                _fold(acc, den, tmp, factors(zero_factors), factors(pole_factors))
+                _fold(acc, den, tmp, factors(zero_factors), factors(pole_factors), ones=bool(zero_factors))
                 np.log10(acc, out=acc)
                 acc *= 10.0
                 acc += gain_db[rows, None]

@@ -20,7 +20,7 @@ import yaml
 
 from qftopt.expressions import expr as ex
 from qftopt.spec import structures as st
-from qftopt.kinds import KINDS
+from qftopt.kinds import KINDS, RESPONSE_KINDS, is_response
 from qftopt.kinds import loop as loop_kinds
 from qftopt.kinds.loop import Origin
 from qftopt.errors import SpecError
@@ -97,7 +97,7 @@ class MeasuredBlock:
 def _all_kinds() -> dict:
     """Kind name → kind as a spec entry may name it: the generic kinds (the registry
     :data:`qftopt.kinds.KINDS`, read when a spec loads) and the QFT kinds."""
-    return {**KINDS, **loop_kinds.QFT_KINDS}
+    return {**KINDS, **RESPONSE_KINDS, **loop_kinds.QFT_KINDS}
 
 
 class ParameterKind(enum.StrEnum):
@@ -287,6 +287,11 @@ class CheckSettings:
     instability_search : bool
         Search the continuous box for an unstable member from the least stable sampled ones
         (:mod:`qftopt.verify.instability`).
+    tolerance_deg : float
+        A phase margin (``margins`` kind) short by at most this many degrees counts as met.
+    tolerance_step : float
+        A step requirement (``step`` kind) missed by at most this much of the response (per
+        unit step) counts as met.
     """
 
     points_per_decade: int = 200
@@ -296,6 +301,8 @@ class CheckSettings:
     worst_case_search: bool = True
     loop_margins: bool = True
     instability_search: bool = True
+    tolerance_deg: float = 0.01
+    tolerance_step: float = 1e-4
 
 
 @dataclass(frozen=True)
@@ -418,6 +425,15 @@ class Spec:
         How the QFT views see the loop (:mod:`qftopt.spec.views`), checked at load time.
     certify : CertifySettings
         Settings of the certifier (``certify:``).
+    responses : list of SpecItem
+        The entries of a response kind (:data:`qftopt.kinds.RESPONSE_KINDS`: ``margins``,
+        ``step``), judged on the loop's crossings or the step response rather than on a
+        magnitude at each frequency; :attr:`specs` holds the others. Each item's ``expr`` is
+        the expression its kind judges (``loop.L`` for ``margins``).
+    derived_tunables : dict
+        Tied (``tie: G1_kp``) or derived (``expr: 2*G1_ki``) tunable → its expression text. Each
+        is also a block of that expression, so every stage evaluates it from the tunables; no
+        optimizer variable, no entry of a design.
     """
 
     name: str
@@ -445,6 +461,8 @@ class Spec:
     notes: list = field(default_factory=list)
     views: Any = field(default=None, repr=False)
     certify: CertifySettings = field(default_factory=CertifySettings)
+    derived_tunables: dict = field(default_factory=dict)
+    responses: list = field(default_factory=list)
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import spec_repr
@@ -477,8 +495,19 @@ class Spec:
     @property
     def delayed(self) -> bool:
         """Whether a spec expression or the loop holds a delay ``exp(-tau*s)``."""
-        roots = [item.expr for item in self.specs if item.expr is not None] + list(self.loop.values())
+        roots = [item.expr for item in self.specs + self.responses if item.expr is not None] + list(self.loop.values())
         return any(ex.has_delay(node, self.blocks) for node in roots)
+
+    def response_loops(self) -> dict:
+        """The closed loops whose stability the response specs presume: expression text → tree
+        (a ``margins`` spec's ``L/(1 + L)``, a ``step`` spec's own expression)."""
+        from qftopt.kinds import kind_of
+
+        out = {}
+        for item in self.responses:
+            text = kind_of(item).closed_loop(item.expr_name)
+            out.setdefault(text, ex.parse(text, f"{item.origin.path}.expr"))
+        return out
 
     @property
     def free_tunables(self) -> list[str]:
@@ -497,6 +526,21 @@ class Spec:
             Tunable name → float, in spec order.
         """
         return _validate_design(self, design, where)
+
+    def derived_values(self, design: Mapping[str, float]) -> dict:
+        """The tied and derived tunables' values at a complete design.
+
+        Parameters
+        ----------
+        design : mapping
+            Tunable → value (as :meth:`validate_design` returns it).
+
+        Returns
+        -------
+        dict
+            Tied or derived tunable → value, in spec order (empty without them).
+        """
+        return _derived_values(self, design)
 
 
 # --------------------------------------------------------------------------- loading
@@ -666,12 +710,13 @@ def _build(data: Mapping, file: str) -> Spec:
             )
     elif "nominal_scenario" in data:
         raise SpecError("there are no scenarios to choose from", "nominal_scenario")
-    tunables = _tunables(data.get("tunables"))
-    for name in tunables:
+    tunables, derived = _tunables(data.get("tunables"))
+    for name in list(tunables) + list(derived):
         if name in parameters:
             raise SpecError(f"{name!r} is already a {parameters[name].kind} parameter", f"tunables.{name}")
     measured, labels, notes = _measured_blocks(data.get("blocks"), parameters, tunables, file)
     rational = {k: v for k, v in data["blocks"].items() if k not in measured} if measured else data.get("blocks")
+    rational = _with_derived_tunables(rational, derived)
     blocks, block_text = _blocks(rational, parameters, tunables, measured)
     known = set(parameters) | set(tunables) | set(blocks) | set(measured) | {ex.S}
     loop_text = loop_kinds.loop_description(data.get("loop"))
@@ -682,10 +727,17 @@ def _build(data: Mapping, file: str) -> Spec:
         _check_delays(loop[key], blocks, tunables, f"loop.{key}")
     _check_delay_signs(blocks, loop, parameters, scenarios)
     specs = _spec_items(data.get("specs"), known, blocks, tunables, loop_text)
+    responses = [item for item in specs if is_response(item)]
+    specs = [item for item in specs if not is_response(item)]
     if measured:
+        for item in responses:
+            if set(measured) & _transitive_names(item.expr, blocks):
+                raise SpecError(f"a {item.kind!r} spec needs a rational model of its expression; it reaches the "
+                                f"measured block(s) {sorted(set(measured) & _transitive_names(item.expr, blocks))}",
+                                f"{item.origin.path}.kind")
         specs = _measured_ranges(specs, blocks, measured, notes)
     objective_text = data.get("objective")
-    objective = ex.parse(objective_text, "objective")
+    objective = _inline_derived(ex.parse(objective_text, "objective"), blocks, derived)
     unknown = ex.names(objective) - set(tunables)
     if unknown:
         raise SpecError(
@@ -717,6 +769,8 @@ def _build(data: Mapping, file: str) -> Spec:
         measured_labels=labels,
         notes=notes,
         certify=_certify_settings(data.get("certify")),
+        derived_tunables=dict(derived),
+        responses=responses,
     )
     refs = data.get("reference_designs") or {}
     if not isinstance(refs, Mapping):
@@ -856,14 +910,23 @@ def _scenarios(data: Any, scenario_params: set) -> dict:
     return out
 
 
-def _tunables(data: Any) -> dict:
+DERIVED_TUNABLE_KEYS = ("tie", "expr", "unit", "description")
+"""Keys of a tied (``tie: G1_kp``) or derived (``expr: 2*G1_ki``) tunable."""
+
+
+def _tunables(data: Any) -> tuple[dict, dict]:
+    """The tunables with their bounds, and the tied or derived ones (name → expression text)."""
     if not isinstance(data, Mapping) or not data:
         raise SpecError(f"expected a non-empty mapping of tunable name → bounds, got {_typename(data)}",
                         "tunables")
     out: dict = {}
+    derived: dict = {}
     for name, value in data.items():
         path = f"tunables.{name}"
         _name(name, "tunables")
+        if isinstance(value, Mapping) and ("tie" in value or "expr" in value):
+            derived[name] = _derived_tunable(value, path)
+            continue
         _keys(value, path, ("min", "max", "unit", "fixed", "initial", "scale", "log", "description"),
               ("min", "max"))
         lo = _number(value["min"], f"{path}.min")
@@ -890,7 +953,66 @@ def _tunables(data: Any) -> dict:
         if scale <= 0:
             raise SpecError("scale must be positive", f"{path}.scale")
         out[name] = Tunable(name, lo, hi, str(value.get("unit", "")), fixed, initial, scale, log)
-    return out
+    if not out:
+        raise SpecError("every tunable is tied or derived; at least one needs bounds (min, max)", "tunables")
+    _check_derived_tunables(derived, out)
+    return out, derived
+
+
+def _derived_tunable(value: Mapping, path: str) -> str:
+    """The expression text of a tied (``tie: name``) or derived (``expr: ...``) tunable."""
+    _keys(value, path, DERIVED_TUNABLE_KEYS)
+    if "tie" in value and "expr" in value:
+        raise SpecError("give tie (another tunable's name) or expr (an expression of tunables), not both", path)
+    if "tie" in value:
+        tie = value["tie"]
+        if not isinstance(tie, str) or not tie.isidentifier():
+            raise SpecError(f"expected the name of another tunable, got {tie!r}", f"{path}.tie")
+        return tie
+    text = value["expr"]
+    if isinstance(text, bool) or not isinstance(text, (str, int, float)):
+        raise SpecError(f"expected an expression of tunables, e.g. 2*G1_ki, got {_typename(text)}", f"{path}.expr")
+    return str(text)
+
+
+def _check_derived_tunables(derived: dict, tunables: dict) -> None:
+    """A tied or derived tunable names only tunables (with bounds, tied or derived), without cycles."""
+    graph = {}
+    for name, text in derived.items():
+        key = "tie" if text.isidentifier() else "expr"
+        path = f"tunables.{name}.{key}"
+        node = ex.parse(text, path)
+        used = ex.names(node)
+        if name in used:
+            raise SpecError(f"{name} cannot be defined by itself", path)
+        unknown = used - set(tunables) - set(derived)
+        if unknown:
+            raise SpecError(f"a tied or derived tunable is an expression of tunables only; unknown or not allowed: "
+                            f"{sorted(unknown)}; tunables: {', '.join(tunables)}", path)
+        graph[name] = used & set(derived)
+    _check_acyclic(graph, "tunables")
+
+
+def _with_derived_tunables(blocks: Any, derived: dict) -> Any:
+    """The blocks with each tied or derived tunable as one more block (its expression)."""
+    if not derived:
+        return blocks
+    blocks = dict(blocks) if isinstance(blocks, Mapping) else {}
+    for name, text in derived.items():
+        if name in blocks:
+            raise SpecError("this name is both a tied or derived tunable and a block", f"tunables.{name}")
+        blocks[name] = text
+    return blocks
+
+
+def _inline_derived(node, blocks: dict, derived: dict):
+    """``node`` with every tied or derived tunable replaced by its expression of tunables."""
+    for _ in range(len(derived) + 1):
+        used = ex.names(node) & set(derived)
+        if not used:
+            return node
+        node = ex.substitute(node, {name: blocks[name] for name in used})
+    return node
 
 
 def _measured_blocks(data: Any, parameters: dict, tunables: dict, file: str) -> tuple[dict, tuple, list]:
@@ -1191,10 +1313,17 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
         if name in seen:
             raise SpecError(f"duplicate spec name {name!r}", f"{path}.name")
         seen.add(name)
-        kind = KINDS[item["kind"]]
+        kind = KINDS[item["kind"]] if item["kind"] in KINDS else RESPONSE_KINDS[item["kind"]]
         item = _bounds_from_db(item, kind, origin)
         node = None
-        if "expr" in kind.frame_keys:
+        expr_text = str(item.get("expr", ""))
+        if item["kind"] in RESPONSE_KINDS:
+            expr_text = kind.expression(item, loop or {}, path)
+            where = f"{path}.expr" if "expr" in item else "loop.L"
+            node = ex.parse(expr_text, where)
+            _known_names(node, known, where)
+            _check_delays(node, blocks, tunables, where)
+        elif "expr" in kind.frame_keys:
             node = ex.parse(item["expr"], f"{path}.expr")
             _known_names(node, known, f"{path}.expr")
             _check_delays(node, blocks, tunables, f"{path}.expr")
@@ -1211,7 +1340,7 @@ def _spec_items(data: Any, known: set, blocks: dict, tunables: dict, loop: dict 
                     where = f"[{omega.min:g}, {omega.max:g}]" if omega is not None else "(none given)"
                     raise SpecError(f"design frequency {v:g} rad/s is outside the spec range {where}",
                                     f"{path}.design_frequencies")
-        items.append(SpecItem(name, str(item.get("label", "")), kind.name, str(item.get("expr", "")), node, omega,
+        items.append(SpecItem(name, str(item.get("label", "")), kind.name, expr_text, node, omega,
                               bounds, options, design, origin))
     return items
 
@@ -1341,7 +1470,7 @@ def _check_settings(data: Any) -> CheckSettings:
         return CheckSettings()
     path = "check"
     _keys(data, path, ("points_per_decade", "random_members", "seed", "tolerance_db", "worst_case_search",
-                       "loop_margins", "instability_search"))
+                       "loop_margins", "instability_search", "tolerance_deg", "tolerance_step"))
     out = {}
     for key, lo, hi in (("points_per_decade", 10, 100000), ("random_members", 0, 10**7), ("seed", 0, 2**32 - 1)):
         if key in data:
@@ -1354,6 +1483,12 @@ def _check_settings(data: Any) -> CheckSettings:
         if not 0 <= v <= 10:
             raise SpecError(f"expected a tolerance in [0, 10] dB, got {v:g}", f"{path}.tolerance_db")
         out["tolerance_db"] = v
+    for key, hi, unit in (("tolerance_deg", 10.0, "degrees"), ("tolerance_step", 1.0, "of the response")):
+        if key in data:
+            v = _number(data[key], f"{path}.{key}")
+            if not 0 <= v <= hi:
+                raise SpecError(f"expected a tolerance in [0, {hi:g}] {unit}, got {v:g}", f"{path}.{key}")
+            out[key] = v
     for key in ("worst_case_search", "loop_margins", "instability_search"):
         if key in data:
             if not isinstance(data[key], bool):
@@ -1367,6 +1502,8 @@ def _validate_design(spec: Spec, design: Any, where: str) -> dict:
         raise SpecError(f"expected a mapping of tunable → value, got {_typename(design)}", where)
     out: dict = {}
     for key in design:
+        if key in spec.derived_tunables:
+            continue
         if key not in spec.tunables:
             close = difflib.get_close_matches(str(key), list(spec.tunables), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else f"; tunables: {', '.join(spec.tunables)}"
@@ -1384,7 +1521,29 @@ def _validate_design(spec: Spec, design: Any, where: str) -> dict:
         if not t.min <= v <= t.max:
             raise SpecError(f"{v:g} is outside the bounds [{t.min:g}, {t.max:g}] {t.unit}".rstrip(), path)
         out[name] = v
+    tied = _derived_values(spec, out)
+    for key in design:
+        if key in tied:
+            v = _number(design[key], f"{where}.{key}")
+            if not math.isclose(v, tied[key], rel_tol=1e-9, abs_tol=1e-300):
+                raise SpecError(f"{key} is {spec.derived_tunables[key]} = {tied[key]:g}, got {v:g}", f"{where}.{key}")
     return out
+
+
+def _derived_values(spec: Spec, design: Mapping) -> dict:
+    """The tied and derived tunables' values at a design of the tunables (name → float)."""
+    out: dict = {}
+
+    def leaf(name):
+        if name in design:
+            return design[name]
+        if name not in out:
+            out[name] = float(ex.evaluate(spec.blocks[name], ex.NUMPY, leaf))
+        return out[name]
+
+    for name in spec.derived_tunables:
+        leaf(name)
+    return {name: out[name] for name in spec.derived_tunables}
 
 
 def _check_proper(node, blocks: dict, path: str) -> None:
@@ -1458,9 +1617,10 @@ def _expand_controllers(data: Mapping) -> Mapping:
             if name in given_b:
                 raise SpecError(f"{name!r} is both a controller and a block", f"blocks.{name}")
         for name in tunables:
-            if name in given_t:
+            tied = isinstance(given_t.get(name), Mapping) and ("tie" in given_t[name] or "expr" in given_t[name])
+            if name in given_t and not tied:
                 raise SpecError(f"{name!r} is generated by the controller structure; give its bounds in the "
-                                "controller entry", f"tunables.{name}")
+                                "controller entry (or tie it: {tie: other_tunable})", f"tunables.{name}")
         out["blocks"] = {**blocks, **given_b}
         out["tunables"] = {**tunables, **given_t}
     obj = data.get("objective")

@@ -315,6 +315,11 @@ def _tracking(spec, name: str | None) -> dict:
                     f"expression); specs: {', '.join(names)}", "views.tracking_spec")
 
 
+NO_RANGE = (0.1, 100.0)
+"""The range (rad/s) of the round design frequencies when no spec has a frequency range (a
+spec of step and margins kinds only)."""
+
+
 def default_design_frequencies(specs) -> tuple:
     """The specs' own design frequencies, else round ones over the union of their ranges, rad/s.
 
@@ -325,8 +330,9 @@ def default_design_frequencies(specs) -> tuple:
     given = sorted({float(w) for it in specs for w in (it.design_frequencies or ())})
     if given:
         return tuple(given)
-    lo = min(it.omega.min for it in specs if it.omega is not None)
-    hi = max(it.omega.max for it in specs if it.omega is not None)
+    ranges = [it.omega for it in specs if it.omega is not None]
+    lo = min((r.min for r in ranges), default=NO_RANGE[0])
+    hi = max((r.max for r in ranges), default=NO_RANGE[1])
     decades = range(math.floor(math.log10(lo)) - 1, math.ceil(math.log10(hi)) + 1)
     inside: list = []
     for mantissas in ((1, 2, 5), (1, 3), (1,)):

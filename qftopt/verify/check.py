@@ -41,6 +41,7 @@ from qftopt.verify.instability import InstabilitySearch, search_instability
 from qftopt.verify.stability import StabilityResult, check_stability
 from qftopt.common.threads import single_blas_thread
 from qftopt.verify.margins import MarginResult, loop_margins
+from qftopt.verify.responses import judge_responses
 
 CRITICAL_POINTS = 4
 """Local worst points refined and reported per spec."""
@@ -162,6 +163,8 @@ class CheckReport:
         :data:`ZPK_AGREEMENT_DB`.
     instability_search : dict
         What the instability search did (:class:`qftopt.verify.instability.InstabilitySearch`).
+    responses : list of ResponseResult
+        The specs of a response kind (``margins``, ``step``): :mod:`qftopt.verify.responses`.
     """
 
     design: dict
@@ -181,11 +184,14 @@ class CheckReport:
     random_members: int = 0
     evaluation: dict = field(default_factory=dict)
     instability_search: dict = field(default_factory=dict)
+    responses: list = field(default_factory=list)
 
     @property
     def worst_margin_db(self) -> float:
-        """The smallest margin over all specs, dB."""
-        return min(s.worst_margin_db for s in self.specs)
+        """The smallest margin over all specs, dB (the response specs' in the NLP's units: dB for
+        margins, percent of the reference for steps; ``inf`` without specs)."""
+        scaled = [r.worst.scaled_margin for r in self.responses if r.worst is not None]
+        return min([s.worst_margin_db for s in self.specs] + scaled, default=float("inf"))
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import report_repr
@@ -200,7 +206,7 @@ class CheckReport:
     @property
     def design_frequency_margin_db(self) -> float:
         """The smallest margin at the design frequencies over all specs, dB."""
-        return min(s.design_frequency_margin_db for s in self.specs)
+        return min((s.design_frequency_margin_db for s in self.specs), default=float("inf"))
 
     @property
     def dense_verdict(self) -> bool:
@@ -249,6 +255,8 @@ class CheckReport:
                     elif not len(below) or not len(above):
                         where += " (outside the design frequencies)"
                 why.append(where)
+        for resp in self.responses:
+            why += [f"{resp.name} fails: {_requirement_failure(q)}" for q in resp.requirements if not q.met]
         undecided = getattr(self.stability, "undecided_count", 0)
         if undecided:
             why.append(f"closed-loop stability undecided from the data for {undecided} members")
@@ -416,9 +424,11 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                 dense.add(extra, offset=len(family))
                 family = mem.concat([family, extra])
         closed_loops = {item.expr_name: item.expr for item in spec.specs}
+        closed_loops.update({k: v for k, v in spec.response_loops().items() if k not in closed_loops})
         instability = InstabilitySearch(reason="off (check.instability_search)")
         if getattr(settings, "instability_search", True):
             forms = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
+            forms.update(_response_forms(spec, family, design, closed_loops, forms))
             instability = search_instability(spec, family, design, closed_loops, forms)
             if instability.members:
                 extra = mem.concat(instability.members)
@@ -426,6 +436,7 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                 family = mem.concat([family, extra])
         describe = _describer(spec, family)
         tfs = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
+        tfs.update(_response_forms(spec, family, design, closed_loops, tfs))
         # where the exact forms and the direct evaluation disagree, every magnitude is direct
         magnitude_tfs = {name: (None if name in dense.fallback else tf) for name, tf in tfs.items()}
         results = []
@@ -433,7 +444,9 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
             results.append(_refine(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), margin,
                                    hi, lo, omega, describe, settings.tolerance_db, between=item.omega.data is None))
         stability = check_stability(spec, family, design, closed_loops, describe, tfs)
-        verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
+        responses = judge_responses(spec, design, family, describe, settings)
+        verified = (all(r.met for r in results) and all(r.met for r in responses) and stability.stable
+                    and stability.nyquist_agrees)
         for item, r in zip(spec.specs, results):
             _design_frequency_margin(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), r,
                                      describe, settings.tolerance_db)
@@ -458,14 +471,34 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         members_checked=len(family),
         grid_points=int(sum(len(g) for g in grids)),
         seconds=time.perf_counter() - t0,
-        design_frequency_verdict=bool(all(r.design_frequency_met for r in results)),
+        design_frequency_verdict=bool(all(r.design_frequency_met for r in results) and all(r.met for r in responses)),
         design_frequency_mode=any(item.design_frequencies is not None for item in spec.specs),
         margins=margins,
         seed=int(settings.seed),
         random_members=int(settings.random_members) if spec.uncertain else 0,
         evaluation={"zpk_gap_db": float(dense.zpk_gap_db), "direct": sorted(dense.fallback)},
         instability_search=instability.to_dict(),
+        responses=responses,
     )
+
+
+def _response_forms(spec: Spec, family: Family, design: dict, closed_loops: dict, known: dict) -> dict:
+    """Exact forms of the closed loops only the response specs have (``None`` for a delayed one)."""
+    missing = {k: v for k, v in closed_loops.items() if k not in known}
+    return transfer_functions(spec, family, design, missing, rational_only=False) if missing else {}
+
+
+def _requirement_failure(q) -> str:
+    """One failed requirement of a response spec, with its worst member and where."""
+    unit = {"deg": "°", "dB": " dB", "s": " s", "": ""}
+    settles = f"settles at {q.value:.4g} s" if np.isfinite(q.value) else "not settled by the horizon"
+    shown = {"overshoot": f"overshoot {100 * q.value:.2f} %", "settling_time": settles,
+             "rise_time": f"rise time {q.value:.4g} s", "peak": f"peak {q.value:.4g}", "final": f"final value {q.value:.6g}",
+             "phase_margin_deg": f"phase margin {abs(q.value):.2f}°", "gain_margin_db": f"gain margin {abs(q.value):.2f} dB"}
+    figure = shown.get(q.name, f"{q.name}")
+    where = f" at {q.where:.4g} {q.where_unit}" if np.isfinite(q.where) else ""
+    margin = f"{q.margin:+.4g}{unit.get(q.margin_unit, '')}"
+    return f"{figure} ({q.meaning}; margin {margin}){where} for member {q.member}"
 
 
 _BACKGROUND = None

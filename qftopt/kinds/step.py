@@ -238,7 +238,7 @@ class Step(ResponseKind):
             ref = float(self.reference(o["final"]))
         else:
             ref = sign * final_value
-        eps = SMOOTHING * (ref if "final" in o else float(abs(sign)))
+        eps = SMOOTHING * (ref if "final" in o else 1.0)
         if channel == "overshoot":
             m = o["overshoot"] * ref - sign * (y - target)
         elif channel == "peak":

@@ -125,13 +125,14 @@ class Exchange:
                 omegas.append(item.omega.grid(options.coarse_points_per_decade))
             frozen.append(listed and options.mode == "design")
         self.samples = Samples(spec, self.scaling, family if family is not None else mem.design_members(spec),
-                               omegas, frozen)
+                               omegas, frozen, self.scaling.to_x(self.initial_design()),
+                               options.coarse_points_per_decade or 10)
         self.iterations = 0
         self.last_size: dict = {}
         self.last_status = ""
         self.stability_model = StabilityModel(spec, self.scaling)
         self.nyquist = nyquist_rows.NyquistModel(spec, self.scaling) if nyquist_rows.applies(spec) else None
-        low = min(item.omega.min for item in spec.specs)
+        low = self.samples.lowest_frequency()
         self.sigma_target = (options.stability_degree if options.stability_degree is not None
                              else DEFAULT_DEGREE_FRACTION * low)
         self.sigma = self.sigma_target
@@ -258,6 +259,12 @@ class Exchange:
                     for m in (cp.member, cp.member_low):
                         if m is not None:
                             members.append(self.member_family(m))
+        for j, res in enumerate(getattr(report, "responses", [])):
+            for cp in res.critical:
+                k = self.samples.channel(j, cp.channel)
+                if k is not None and cp.scaled_margin < threshold_db:
+                    freqs.setdefault(k, []).append(cp.point)
+                    members.append(self.member_family(cp.member))
         for bad in report.stability.unstable_members:
             members.append(self.member_family(bad["member"]))
         fam = mem.concat(members) if members else None

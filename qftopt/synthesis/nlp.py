@@ -25,6 +25,7 @@ from qftopt.spec.members import Family
 from qftopt.evaluate.response import allowed_db, db, frequency_response
 from qftopt.kinds import kind_of
 from qftopt.spec.format import Spec, SpecItem
+from qftopt.synthesis.nlp_stability import mapped
 
 
 class _PairOps(ex.Ops):
@@ -127,12 +128,20 @@ class SpecModel:
         self._d = ca.SX.sym("d", 2 * len(self.slots))
         self._memo = {}
         re, im = self._build(item.expr)
-        value = 10.0 * ca.log10(re * re + im * im)
+        value = self._value(re, im)
         self.f_db = ca.Function(f"f_db_{item.name}", [x, self._d], [value])
         self.f_db_grad = ca.Function(f"f_db_grad_{item.name}", [x, self._d], [value, ca.gradient(value, x)])
         weight = ca.SX.sym("c")
         self.f_db_hess = ca.Function(f"f_db_hess_{item.name}", [x, self._d, weight],
                                      [weight * ca.hessian(value, x)[0]])
+
+    def _value(self, re, im):
+        """The sample's value from the expression's real and imaginary parts: ``20·log10|f|``."""
+        return 10.0 * ca.log10(re * re + im * im)
+
+    def sample_value(self, f: np.ndarray) -> np.ndarray:
+        """:meth:`_value` of complex values ``f`` (numpy)."""
+        return db(f)
 
     def depends(self, node) -> bool:
         """Whether a sub-expression depends on any tunable (memoized per block)."""
@@ -274,13 +283,13 @@ class SampleSet:
             return hit
         model = self.model
         if self.family is None:
-            out = np.asarray(model.f_db.map(len(self.data))(x, self.data.T))
+            out = np.asarray(mapped(model.f_db, len(self.data))(x, self.data.T))
             out = out.reshape(self.n_members, len(self.omega))
         else:
             design = model.scaling.to_design(x)
             f = frequency_response(model.spec, self.family, design, {"f": model.item.expr}, self.omega,
                                    constants=self._constants)["f"]
-            out = db(f)
+            out = model.sample_value(f)
         if len(self._memo) >= MEMO_DESIGNS:
             self._memo.pop(next(iter(self._memo)))
         self._memo[key] = out

@@ -300,6 +300,7 @@ class StabilityModel:
         self.x = ca.SX.sym("x", len(scaling.names))
         # a measured block has no rational model: no stability rows (the checker's Nyquist count judges)
         exprs = {} if spec.measured else {item.expr_name: item.expr for item in spec.specs}
+        exprs.update({k: v for k, v in spec.response_loops().items() if k not in exprs and not spec.measured})
         used = set()
         for node in exprs.values():
             used |= _names_deep(node, spec.blocks)

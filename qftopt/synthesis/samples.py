@@ -15,6 +15,7 @@ from qftopt.kinds import kind_of
 from qftopt.spec import members as mem
 from qftopt.spec.format import Spec
 from qftopt.synthesis.nlp import SampleSet, Scaling, SpecModel
+from qftopt.synthesis.response_nlp import channel_models
 
 PROOF_NEAR_DB, PROOF_SPREAD_MEMBERS, PROOF_SAMPLES = 3.0, 3, 200
 """The infeasibility proof's samples: per spec at most PROOF_SAMPLES of those within
@@ -47,13 +48,23 @@ class Samples:
         synthesis: room for the proof). Change it with :meth:`set_backoff`.
     """
 
-    def __init__(self, spec: Spec, scaling: Scaling, family: mem.Family, omegas: list, frozen: list):
+    def __init__(self, spec: Spec, scaling: Scaling, family: mem.Family, omegas: list, frozen: list,
+                 x_ref: np.ndarray | None = None, points_per_decade: int = 10):
         self.spec = spec
-        self.frozen = frozen
         self.scaling = scaling
         self.models = [SpecModel(spec, item, scaling) for item in spec.specs]
         self.family = family
         self.omegas = [np.unique(w) for w in omegas]
+        self.frozen = list(frozen)
+        # the response specs' channels follow the frequency specs (:meth:`channel`)
+        if x_ref is None:
+            lo, hi = scaling.bounds()
+            x_ref = 0.5 * (lo + hi)
+        channels = channel_models(spec, scaling, x_ref, family, points_per_decade)
+        self.channels = [(j, m.channel.name if hasattr(m, "channel") else "nichols") for j, m, _ in channels]
+        self.models += [m for _, m, _ in channels]
+        self.omegas += [np.unique(w) for _, _, w in channels]
+        self.frozen += [False] * len(channels)
         self.sets: list[SampleSet] = []
         self.backoff_db: dict = {}
         self._rebuild()
@@ -62,8 +73,28 @@ class Samples:
         def bound(k, m, w):  # the allowed level whose margins are the back-off smaller
             return kind_of(m.item).tightened(m.bound_db(w), self.backoff_db.get(k, 0.0))
 
-        self.sets = [SampleSet(m, w, len(self.family), m.data(self.family, w), bound(k, m, w), self.family)
+        n_freq = len(self.spec.specs)
+        # a model of an expression's frequency response is evaluated by numpy at a design (the
+        # family's), a step model by its own CasADi function (no family)
+        self.sets = [SampleSet(m, w, len(self.family), m.data(self.family, w),
+                               bound(k, m, w) if k < n_freq else m.bound_db(w),
+                               self.family if isinstance(m, SpecModel) else None)
                      for k, (m, w) in enumerate(zip(self.models, self.omegas))]
+
+    def lowest_frequency(self) -> float:
+        """The lowest frequency any spec constrains (rad/s): a frequency spec's range, a margins
+        channel's samples, or one over a step channel's horizon."""
+        lows = [item.omega.min for item in self.spec.specs]
+        for m, w in zip(self.models[len(self.spec.specs):], self.omegas[len(self.spec.specs):]):
+            lows.append(float(w[w > 0].min()) if getattr(m, "channel", None) is None else 1.0 / m.horizon)
+        return min(lows)
+
+    def channel(self, response: int, name: str) -> int:
+        """The sample set index of a response spec's channel (``None`` if it has no such channel)."""
+        for k, key in enumerate(self.channels):
+            if key == (response, name):
+                return len(self.spec.specs) + k
+        return None
 
     @property
     def candidates(self) -> int:
@@ -115,7 +146,8 @@ class Samples:
     def proof_sets(self, x: np.ndarray) -> list:
         """The samples that bind the least-violation design ``x``, for an infeasibility proof.
 
-        A proof on a subset of the samples holds for all of them, and for the family.
+        A proof on a subset of the samples holds for all of them, and for the family. The response
+        specs' channels have no enclosures: a proof uses the frequency specs' samples only.
 
         Returns
         -------
@@ -125,7 +157,7 @@ class Samples:
         t = -self.worst_margin(x)
         rows = self.select(x, PROOF_NEAR_DB, t, spread_k=PROOF_SPREAD_MEMBERS)
         sets = []
-        for ss, r in zip(self.sets, rows):
+        for ss, r in zip(self.sets[:len(self.spec.specs)], rows):
             if not len(r):
                 continue
             cols, n_members, r = kind_of(ss.model.item).proof_rows(len(ss.omega), r, ss.margins(x), PROOF_SAMPLES,

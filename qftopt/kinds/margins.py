@@ -103,6 +103,14 @@ class Margins(ResponseKind):
                                    f"gain margin ≥ {gm:g} dB both ways at every phase crossover"))
         return out
 
+    def figure(self, requirement: str, value: float) -> str:
+        if not np.isfinite(value):
+            return "no gain crossover" if requirement == "phase_margin_deg" else "no phase crossover"
+        if requirement == "phase_margin_deg":
+            return f"phase margin {abs(value):.2f}°"
+        side = "" if value >= 0 else " (a gain reduction: conditionally stable)"
+        return f"gain margin {abs(value):.2f} dB{side}"
+
     def region(self, item) -> tuple:
         """``(GM dB, PM deg)`` of the NLP's exclusion diamond."""
         return item.options.get("gain_margin_db", REGION_GM_DB), item.options.get("phase_margin_deg", REGION_PM_DEG)

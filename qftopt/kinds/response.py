@@ -95,6 +95,10 @@ class ResponseKind(Kind):
         """The entry's :class:`Channel` objects in the NLP."""
         raise NotImplementedError
 
+    def figure(self, requirement: str, value: float) -> str:
+        """A member's own figure for a requirement, in words with its unit (the report's text)."""
+        return f"{requirement} {value:.4g}"
+
     # -- as a lower bound of 0 on a channel's value, in the sampled NLP: ``lower``'s rows ------------
 
     def sample_margins(self, allowed: np.ndarray, f: np.ndarray) -> np.ndarray:

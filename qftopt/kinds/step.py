@@ -136,6 +136,19 @@ class Step(ResponseKind):
                                        f"{o[key][-1][0]:g} s"))
         return out
 
+    def figure(self, requirement: str, value: float) -> str:
+        if requirement == "overshoot":
+            return f"overshoot {100 * value:.2f} %"
+        if requirement == "settling_time":
+            return f"settles at {value:.4g} s" if np.isfinite(value) else "not settled by the horizon"
+        if requirement == "rise_time":
+            return f"rise time {value:.4g} s" if np.isfinite(value) else "never rises to 90 %"
+        if requirement == "peak":
+            return f"peak |y| {value:.4g}"
+        if requirement == "final":
+            return f"final value {value:.6g}"
+        return f"y = {value:.4g} at the envelope's worst point"
+
     def horizon(self, item) -> float | None:
         """The horizon (s): the entry's, or the longest time its keys reach; ``None`` without any."""
         o = item.options

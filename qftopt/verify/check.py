@@ -256,7 +256,7 @@ class CheckReport:
                         where += " (outside the design frequencies)"
                 why.append(where)
         for resp in self.responses:
-            why += [f"{resp.name} fails: {_requirement_failure(q)}" for q in resp.requirements if not q.met]
+            why += [f"{resp.name} fails: {_requirement_failure(resp, q)}" for q in resp.requirements if not q.met]
         undecided = getattr(self.stability, "undecided_count", 0)
         if undecided:
             why.append(f"closed-loop stability undecided from the data for {undecided} members")
@@ -488,17 +488,12 @@ def _response_forms(spec: Spec, family: Family, design: dict, closed_loops: dict
     return transfer_functions(spec, family, design, missing, rational_only=False) if missing else {}
 
 
-def _requirement_failure(q) -> str:
+def _requirement_failure(resp, q) -> str:
     """One failed requirement of a response spec, with its worst member and where."""
     unit = {"deg": "°", "dB": " dB", "s": " s", "": ""}
-    settles = f"settles at {q.value:.4g} s" if np.isfinite(q.value) else "not settled by the horizon"
-    shown = {"overshoot": f"overshoot {100 * q.value:.2f} %", "settling_time": settles,
-             "rise_time": f"rise time {q.value:.4g} s", "peak": f"peak {q.value:.4g}", "final": f"final value {q.value:.6g}",
-             "phase_margin_deg": f"phase margin {abs(q.value):.2f}°", "gain_margin_db": f"gain margin {abs(q.value):.2f} dB"}
-    figure = shown.get(q.name, f"{q.name}")
     where = f" at {q.where:.4g} {q.where_unit}" if np.isfinite(q.where) else ""
-    margin = f"{q.margin:+.4g}{unit.get(q.margin_unit, '')}"
-    return f"{figure} ({q.meaning}; margin {margin}){where} for member {q.member}"
+    return (f"{kind_of(resp).figure(q.name, q.value)} ({q.meaning}; margin {q.margin:+.4g}"
+            f"{unit.get(q.margin_unit, '')}){where} for member {q.member}")
 
 
 _BACKGROUND = None

@@ -70,6 +70,8 @@ class RequirementResult:
     member : dict
     scaled_margin : float
         The margin in the NLP's units (dB for margins, percent of the reference for steps).
+    tolerance : float
+        The checker's tolerance for it, in ``margin_unit``.
     """
 
     name: str
@@ -84,6 +86,7 @@ class RequirementResult:
     where_unit: str
     member: dict
     scaled_margin: float
+    tolerance: float = 0.0
 
 
 @dataclass
@@ -192,10 +195,11 @@ def _judge_margins(spec, item, design, family, describe, settings) -> ResponseRe
         finite = bool(np.isfinite(m[i]))
         margin = float(m[i]) if finite else float("inf")
         scaled = float(kind.scaled(item, r.name, margin))
+        tol = _tolerance(settings, r.unit)
         reqs.append(RequirementResult(
-            r.name, r.meaning, r.limit, r.unit, margin, r.unit, bool(margin >= -_tolerance(settings, r.unit)),
+            r.name, r.meaning, r.limit, r.unit, margin, r.unit, bool(margin >= -tol),
             float(value[r.name][i]), float(where[r.name][i]) if finite else float("nan"), "rad/s",
-            describe(i), scaled))
+            describe(i), scaled, tol))
         for j in _worst_members(m):
             if np.isfinite(m[j]) and np.isfinite(where[r.name][j]):
                 critical.append(ResponseCritical("nichols", float(where[r.name][j]), describe(int(j)),
@@ -296,6 +300,7 @@ def _judge_step(spec, item, design, family, describe, settings) -> ResponseResul
         res.margin -= ev.error_estimate
         res.scaled_margin = kind.unit_scale * res.margin / float(np.max(kind.reference(ev.target), initial=1.0))
         res.met = bool(res.margin >= -tol)
+        res.tolerance = tol
         reqs.append(res)
         critical += crit
     critical.sort(key=lambda c: c.scaled_margin)

@@ -6,6 +6,7 @@ import numpy as np
 
 from qftopt.common.verdicts import short_verdict
 from qftopt.spec.box import at_box_limits
+from qftopt.kinds import kind_of
 from qftopt.verify.check import CheckReport
 from qftopt.spec.format import Spec
 
@@ -77,7 +78,8 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
         lines.append(f"  note: {note}")
     header = (f"  {'spec':<28} {'kind':<7} {'worst margin':>13}  {'at':>13}  {'verdict':<8} "
               f"{'at design ω':>13}  {'at':>13}  {'':<8} member")
-    lines.append(header)
+    if report.specs:
+        lines.append(header)
     for r in report.specs:
         name = f"{r.label} {r.name}".strip()
         where = format_member(spec, r.member)
@@ -88,7 +90,9 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
             f"{'met' if r.met else 'FAILED':<8} {r.design_frequency_margin_db:>+10.3f} dB  "
             f"{r.design_frequency_omega:>8.4g} rad/s  {'met' if r.design_frequency_met else 'FAILED':<8} {where}"
         )
-    lines.append("  (design ω: each spec's design_frequencies, or its design grid if it lists none; same members)")
+    if report.specs:
+        lines.append("  (design ω: each spec's design_frequencies, or its design grid if it lists none; same members)")
+    lines += response_lines(spec, report)
     st = report.stability
     method = getattr(st, "method", "poles")
     decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed or measured loop)",
@@ -141,13 +145,40 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
             f"{format_member(spec, mg.phase_margin_member)}")
         lines.append(f"  loop L = {mg.loop}: worst gain margin {gm}")
         lines.append(f"  {'':>{len(mg.loop) + 10}}worst phase margin {pm}")
-    lines.append(f"  verdict at the design frequencies: {'met' if report.design_frequency_verdict else 'NOT MET'} "
-                 f"(worst {report.design_frequency_margin_db:+.3f} dB)")
+    if report.specs:
+        lines.append(f"  verdict at the design frequencies: {'met' if report.design_frequency_verdict else 'NOT MET'} "
+                     f"(worst {report.design_frequency_margin_db:+.3f} dB)")
     if report.design_frequency_verdict and not report.verified:
         lines.append("  passes at the design frequencies but NOT on the dense range with stability: "
                      + report.verdict_summary.split(": ", 1)[-1])
     lines.append(f"  verdict: {verdict_line(report)}")
     return "\n".join(lines)
+
+
+_MARGIN_UNITS = {"deg": "°", "dB": " dB", "s": " s", "": ""}
+
+
+def response_lines(spec: Spec, report: CheckReport) -> list:
+    """One line per requirement of the response specs (margins, step): the worst member's figure,
+    the margin in the requirement's unit, where, the verdict and the member."""
+    responses = getattr(report, "responses", None) or []
+    if not responses:
+        return []
+    lines = ["  response specs (each requirement's worst member; a step response's values are per unit step):"]
+    for resp in responses:
+        kind = kind_of(resp)
+        name = f"{resp.label} {resp.name}".strip()
+        for q in resp.requirements:
+            where = f" at {q.where:.4g} {q.where_unit}" if np.isfinite(q.where) else ""
+            lines.append(f"  {name:<28} {resp.kind:<7} {q.meaning}: {kind.figure(q.name, q.value)}, margin "
+                         f"{q.margin:+.4g}{_MARGIN_UNITS.get(q.margin_unit, '')}{where}, "
+                         f"{'met' if q.met else 'FAILED'} (tolerance {q.tolerance:g}"
+                         f"{_MARGIN_UNITS.get(q.margin_unit, '')}), {format_member(spec, q.member)}")
+        if resp.horizon is not None:
+            lines.append(f"  {'':<28} {'':<7} judged on [0, {resp.horizon:.4g}] s")
+        if resp.note:
+            lines.append(f"  {'':<28} {'':<7} {resp.note}")
+    return lines
 
 
 _LEVELS = {"certified": "certified (a proof over the whole parameter box and frequency range)",

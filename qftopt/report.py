@@ -27,6 +27,7 @@ from qftopt.spec import members as mem
 from qftopt.views import plot
 from qftopt.views import prefilter as pf
 from qftopt.views.bounds import compute_bounds
+from qftopt.kinds import kind_of
 from qftopt.verify.check import check
 from qftopt.common.output import check_output_path, write_text
 from qftopt.spec.format import Spec, load_spec
@@ -53,9 +54,13 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
         ``steps`` (StepFigures) and ``time`` (their summary); with measured blocks only the
         check, the bounds and the loop margins (``steps`` and ``time`` are ``None``).
     """
-    st = resolve(spec, settings)
     design = spec.validate_design(design)
     out: dict = {"design": design, "check": report if report is not None else check(spec, design)}
+    if not spec.specs:  # response specs only: no QFT bounds, prefilter or tracking steps to show
+        out["steps"] = None
+        out["time"] = None
+        return out
+    st = resolve(spec, settings)
     if bounds:
         out["bounds"] = compute_bounds(spec, design, st)
         out["loop_margins"] = out["bounds"].loop_margins(spec, design, st)
@@ -136,15 +141,25 @@ def _steps_figure(spec, analyses: dict, settings=None):
     return plot.steps(spec, {n: a["steps"] for n, a in analyses.items()}, settings=settings)
 
 
+def _response_figure(spec, item, name: str, a: dict):
+    from qftopt.kinds import kind_of
+    from qftopt.views.responses import DRAW
+
+    return DRAW[kind_of(item).view](spec, item, a["design"], mem.design_members(spec), f"{name}: {item.name}")[0]
+
+
 def figure_makers(spec, analyses: dict, settings: ViewSettings | None = None) -> dict:
     """File stem → function drawing that figure: the Nichols chart and the closed-loop families
     of every design, and the step responses of all designs (``steps``, not for measured
     blocks: they have no time-domain model), in page order."""
     makers = {}
     for name, a in analyses.items():
-        makers[f"nichols_{_slug(name)}"] = partial(_nichols_figure, spec, name, a, settings)
-        makers[f"families_{_slug(name)}"] = partial(_families_figure, spec, name, a, settings)
-    if all(a.get("steps") is not None for a in analyses.values()):
+        if a.get("bounds") is not None:
+            makers[f"nichols_{_slug(name)}"] = partial(_nichols_figure, spec, name, a, settings)
+            makers[f"families_{_slug(name)}"] = partial(_families_figure, spec, name, a, settings)
+        for item in spec.responses:
+            makers[f"{_slug(item.name)}_{_slug(name)}"] = partial(_response_figure, spec, item, name, a)
+    if spec.specs and all(a.get("steps") is not None for a in analyses.values()):
         makers["steps"] = partial(_steps_figure, spec, analyses, settings)  # none for measured blocks
     return makers
 
@@ -335,22 +350,35 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
            f"UNSTABLE for {a['check'].stability.unstable_count} members") + "</td>" for a in analyses.values()) + "</tr>")
     h.append("<tr><th>checker verdict</th>" + "".join(
         f"<td class='{'ok' if a['check'].verified else 'bad'}'>{short_verdict(a['check'])}</td>" for a in analyses.values()) + "</tr>")
-    st = resolve(spec, settings)
-    h.append(_prefilter_rows(analyses, tol, st.reference_prefilter_label))
-    h.append(_time_rows(analyses, st.settling_time))
+    for j, it in enumerate(spec.responses):
+        for i, q in enumerate(analyses[names[0]]["check"].responses[j].requirements):
+            h.append(f"<tr><th>{_e(it.name)}: {_e(q.meaning)}</th>")
+            for a in analyses.values():
+                r = a["check"].responses[j].requirements[i]
+                unit = {"deg": "°", "dB": " dB"}.get(r.margin_unit, "")
+                h.append(f"<td class='{'ok' if r.met else 'bad'}'>{_e(kind_of(it).figure(r.name, r.value))}, margin "
+                         f"{r.margin:+.4g}{unit}</td>")
+            h.append("</tr>")
+    if spec.specs:
+        st = resolve(spec, settings)
+        h.append(_prefilter_rows(analyses, tol, st.reference_prefilter_label))
+        h.append(_time_rows(analyses, st.settling_time))
     h.append("</table>")
-    h.append(_bounds_table(spec, analyses))
+    if all(a.get("bounds") is not None for a in analyses.values()):
+        h.append(_bounds_table(spec, analyses))
     for name, a in analyses.items():
         h.append(f"<h2>Design {_e(name)}{' (optimum)' if name == optimum_name else ''}</h2>")
         h.append(f"<p>{_e(format_design(spec, a['design']))}</p>")
-        h.append(_img(figures[f"nichols_{_slug(name)}"]["png"]))
-        h.append(_img(figures[f"families_{_slug(name)}"]["png"]))
+        for stem in [f"nichols_{_slug(name)}", f"families_{_slug(name)}"] + [
+                f"{_slug(it.name)}_{_slug(name)}" for it in spec.responses]:
+            if stem in figures:
+                h.append(_img(figures[stem]["png"]))
         for r in a["check"].specs:
             h.append(f"<p>{_e(r.label)} {_e(r.name)}: worst member {_e(format_member(spec, r.member))}</p>")
     if "steps" in figures:
         h.append("<h2>Step responses</h2>")
         h.append(_img(figures["steps"]["png"]))
-    else:
+    elif spec.measured:
         h.append("<p>No step responses: measured blocks have no time-domain model.</p>")
     if simulation:
         from qftopt.validation import spec_validation

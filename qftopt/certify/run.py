@@ -37,6 +37,24 @@ from qftopt.certify.delay import DelayStabilitySearch, DelayTarget, quasi_form
 
 STATUSES = ("certified", "counterexample", "undecided")
 
+RESPONSES_NOT_CERTIFIED = ("the certifier does not cover the {kind!r} kind yet (no enclosures of loop crossings or "
+                           "step responses): judged by the sampled checker only")
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A closed loop only the response specs have (``L/(1 + L)`` of a margins spec): its
+    stability is certified as a spec's closed loop is.
+
+    Attributes
+    ----------
+    expr_name : str
+    expr : Node
+    """
+
+    expr_name: str
+    expr: Any
+
 
 @dataclass
 class Certificate:
@@ -217,7 +235,9 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
     stab_searches: dict = {}
     stab_notes: dict = {}
     seen: dict = {}
-    for item in spec.specs:
+    names = {it.expr_name for it in spec.specs}
+    loops = [ClosedLoop(k, v) for k, v in spec.response_loops().items() if k not in names]
+    for item in list(spec.specs) + loops:
         for scen in scopes:
             label = f"{item.expr_name} [{scen}]" if scen else item.expr_name
             if spec.measured_in(item.expr):
@@ -338,6 +358,9 @@ def _answer(spec, design, tol, margin_searches, spec_notes, stab_searches, stab_
             entry["left"] = m.left()
             fractions.append(entry["left"]["volume_fraction"])
         specs[item.name] = entry
+    for item in spec.responses:  # no enclosures of crossings or step responses yet: never certified
+        specs[item.name] = {"status": "undecided", "lower_bound_db": None, "worst_evaluated_db": None, "boxes": 0,
+                            "reason": RESPONSES_NOT_CERTIFIED.format(kind=item.kind)}
     loops, stab_cx = {}, []
     for label, (item, scen, s) in stab_searches.items():
         entry = {"status": s.status if s.status != "open" else "undecided", "boxes": s.boxes,

@@ -65,6 +65,7 @@ class Margins(ResponseKind):
 
     name = "margins"
     frame_keys = ("omega",)
+    view = "nichols"
     option_keys = ("gain_margin_db", "phase_margin_deg")
     meaning = "gain margin ≥ GM dB (both ways) and phase margin ≥ PM° at every crossing of loop.L"
 

@@ -76,6 +76,9 @@ class ResponseKind(Kind):
     """
 
     frame_keys: tuple = ()
+    view: str = ""
+    """The figure the views draw of an entry (``steps``: the family of responses; ``nichols``:
+    the loops and the exclusion region on the Nichols chart)."""
     unit_scale: float = 1.0
     """A channel's NLP value is its margin times this (dB-like numbers for Ipopt)."""
 

@@ -73,6 +73,7 @@ class Step(ResponseKind):
 
     name = "step"
     frame_keys = ("expr",)
+    view = "steps"
     option_keys = ("overshoot", "settling_time", "settling_band", "rise_time", "horizon", "peak", "final",
                    "upper_envelope", "lower_envelope")
     meaning = "the unit step response: overshoot, peak, settling, 10–90 % rise time, final value, envelopes"

@@ -29,3 +29,13 @@ def test_example_runs(path):
         pc = float(line.split("python-control phase margin ")[1].split()[0])
         ours = float(line.split("(qftopt: ")[1].split()[0])
         assert abs(pc - ours) < 0.01
+    if os.path.basename(path) == "engineer_specs.py":
+        # margins and step specs: verified; the worst overshoot is python-control's; the optimum
+        # agrees with an independent bisection (python-control step responses) within 1 %
+        assert "optimum (verified on" in proc.stdout
+        line = next(l for l in proc.stdout.splitlines() if l.startswith("worst member's overshoot"))
+        ours = float(line.split("qftopt ")[1].split()[0])
+        pc = float(line.split("python-control ")[1].split()[0])
+        assert abs(ours - pc) < 1e-2  # percent: 1e-4 of the final value
+        line = next(l for l in proc.stdout.splitlines() if l.startswith("independent bisection"))
+        assert float(line.split("relative difference ")[1].rstrip(")")) < 0.01

@@ -189,6 +189,7 @@ def _judge_margins(spec, item, design, family, describe, settings) -> ResponseRe
     where = {"gain_margin_db": w_gm, "phase_margin_deg": w_pm}
     value = {"gain_margin_db": gm, "phase_margin_deg": pm}
     reqs, critical = [], []
+    failing: dict = {}  # member index → frequencies of its failing crossings
     for r in kind.requirements(item):
         m = margins[r.name]
         i = int(_worst_members(m, 1)[0])
@@ -202,9 +203,11 @@ def _judge_margins(spec, item, design, family, describe, settings) -> ResponseRe
             describe(i), scaled, tol))
         for j in _worst_members(m):
             if np.isfinite(m[j]) and np.isfinite(where[r.name][j]):
-                critical.append(ResponseCritical("nichols", float(where[r.name][j]), describe(int(j)),
-                                                 float(kind.scaled(item, r.name, m[j]))))
-    critical += _region_minima(spec, item, design, family, describe, [c for c in critical if c.scaled_margin < 0])
+                scaled_j = float(kind.scaled(item, r.name, m[j]))
+                critical.append(ResponseCritical("nichols", float(where[r.name][j]), describe(int(j)), scaled_j))
+                if scaled_j < 0:
+                    failing.setdefault(int(j), []).append(float(where[r.name][j]))
+    critical += _region_minima(spec, item, design, family, describe, failing)
     critical.sort(key=lambda c: c.scaled_margin)
     return ResponseResult(item.name, item.label, item.kind, all(r.met for r in reqs), reqs, critical)
 
@@ -213,26 +216,21 @@ REGION_PPD = 200
 """Points per decade of the grid on which the NLP region's entries are looked for."""
 
 
-def _region_minima(spec, item, design, family, describe, failing: list) -> list:
+def _region_minima(spec, item, design, family, describe, failing: dict) -> list:
     """Where the failing members' Nichols curves are deepest inside the NLP's exclusion diamond
     (local minima of ``D`` below 0 within a decade of their failing crossings): more points for
-    the exchange, which otherwise adds one crossing per round."""
-    if not failing:
-        return []
+    the exchange, which otherwise adds one crossing per round.
+
+    ``failing``: member index → the frequencies (rad/s) of its failing crossings.
+    """
     kind = kind_of(item)
     out = []
-    by_member: dict = {}
-    for c in failing:
-        by_member.setdefault(tuple(sorted((k, str(v)) for k, v in c.member.items())), (c.member, []))[1].append(c.point)
-    index = {tuple(sorted((k, str(v)) for k, v in describe(i).items())): i for i in range(len(family))}
-    for key, (member, points) in by_member.items():
-        i = index.get(key)
-        if i is None:
-            continue
+    for i, points in failing.items():
         lo, hi = min(points) / 10.0, max(points) * 10.0
         w = np.logspace(np.log10(lo), np.log10(hi), int(REGION_PPD * np.log10(hi / lo)) + 1)
         d = kind.nichols_exact(item, nichols_family(spec, item, design, family.take([i]), w)[0])
         left, right = np.r_[np.inf, d[:-1]], np.r_[d[1:], np.inf]
+        member = describe(i)
         for j in np.flatnonzero((d <= left) & (d <= right) & (d < 0)):
             out.append(ResponseCritical("nichols", float(w[j]), member, float(d[j])))
     return out

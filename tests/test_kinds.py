@@ -11,7 +11,7 @@ import pytest
 import qftopt
 from qftopt.errors import SpecError
 from qftopt.expressions import expr as ex
-from qftopt.kinds import KINDS, kind_of
+from qftopt.kinds import KINDS, RESPONSE_KINDS, kind_of
 from qftopt.kinds.base import read_number
 from qftopt.kinds.bound import MagnitudeBound
 from qftopt.kinds.loop import QFT_KINDS
@@ -197,7 +197,7 @@ def _kind_comparisons(tree: ast.AST, names: set) -> list:
 def test_no_code_outside_the_kinds_compares_kind_names():
     """Spec kinds and parameter kinds are asked, not named: no comparison of a ``kind`` with a
     spec kind's name or a parameter kind's string outside ``qftopt/kinds/``."""
-    names = set(KINDS) | set(QFT_KINDS) | {k.value for k in ParameterKind}
+    names = set(KINDS) | set(RESPONSE_KINDS) | set(QFT_KINDS) | {k.value for k in ParameterKind}
     package = pathlib.Path(qftopt.__file__).parent
     found = [f"{path.relative_to(package)}:{line}" for path in sorted(package.rglob("*.py"))
              if path.parent.name != "kinds" for line in _kind_comparisons(ast.parse(path.read_text()), names)]

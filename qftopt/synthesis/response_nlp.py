@@ -341,7 +341,7 @@ def _parameters_of(spec, node) -> set:
 
 
 def channel_models(spec, scaling: Scaling, x_ref: np.ndarray, family: Family, points_per_decade: int) -> list:
-    """The NLP channels of every response spec: ``(response index, model, first points)``.
+    """The NLP channels of every response spec: ``(response index, channel name, model, first points)``.
 
     Parameters
     ----------
@@ -363,8 +363,9 @@ def channel_models(spec, scaling: Scaling, x_ref: np.ndarray, family: Family, po
         kind = kind_of(item)
         for channel in kind.channels(item):
             if channel.domain == "frequency":
-                out.append((j, NicholsModel(spec, item, scaling), nichols_first_points(spec, item, points_per_decade)))
+                out.append((j, channel.name, NicholsModel(spec, item, scaling),
+                            nichols_first_points(spec, item, points_per_decade)))
             else:
                 model = StepModel(spec, item, channel, scaling, x_ref, family)
-                out.append((j, model, model.first_points()))
+                out.append((j, channel.name, model, model.first_points()))
     return out

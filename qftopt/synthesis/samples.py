@@ -15,7 +15,7 @@ from qftopt.kinds import kind_of
 from qftopt.spec import members as mem
 from qftopt.spec.format import Spec
 from qftopt.synthesis.nlp import SampleSet, Scaling, SpecModel
-from qftopt.synthesis.response_nlp import channel_models
+from qftopt.synthesis.response_nlp import StepModel, channel_models
 
 PROOF_NEAR_DB, PROOF_SPREAD_MEMBERS, PROOF_SAMPLES = 3.0, 3, 200
 """The infeasibility proof's samples: per spec at most PROOF_SAMPLES of those within
@@ -39,10 +39,19 @@ class Samples:
         Per spec: its frequencies stay as given (design mode, a spec with
         ``design_frequencies``); members are still exchanged.
 
+    x_ref : array, optional
+        The reference design (scaled) of the step channels' time scales (default: the box's
+        centre).
+    points_per_decade : int
+        The margins channels' first grid density.
+
     Attributes
     ----------
     sets : list of SampleSet
-        Per spec, the candidate samples with their data rows.
+        Per spec, the candidate samples with their data rows; the response specs' channels
+        follow the frequency specs (:meth:`channel`).
+    channels : list of tuple
+        ``(response index, channel name)`` of each set after the frequency specs'.
     backoff_db : dict
         Spec index → dB: that spec's samples ask this much margin beyond the spec (certified
         synthesis: room for the proof). Change it with :meth:`set_backoff`.
@@ -61,9 +70,9 @@ class Samples:
             lo, hi = scaling.bounds()
             x_ref = 0.5 * (lo + hi)
         channels = channel_models(spec, scaling, x_ref, family, points_per_decade)
-        self.channels = [(j, m.channel.name if hasattr(m, "channel") else "nichols") for j, m, _ in channels]
-        self.models += [m for _, m, _ in channels]
-        self.omegas += [np.unique(w) for _, _, w in channels]
+        self.channels = [(j, name) for j, name, _, _ in channels]
+        self.models += [m for _, _, m, _ in channels]
+        self.omegas += [np.unique(w) for _, _, _, w in channels]
         self.frozen += [False] * len(channels)
         self.sets: list[SampleSet] = []
         self.backoff_db: dict = {}
@@ -86,7 +95,7 @@ class Samples:
         channel's samples, or one over a step channel's horizon."""
         lows = [item.omega.min for item in self.spec.specs]
         for m, w in zip(self.models[len(self.spec.specs):], self.omegas[len(self.spec.specs):]):
-            lows.append(float(w[w > 0].min()) if getattr(m, "channel", None) is None else 1.0 / m.horizon)
+            lows.append(1.0 / m.horizon if isinstance(m, StepModel) else float(w[w > 0].min()))
         return min(lows)
 
     def channel(self, response: int, name: str) -> int:

@@ -268,7 +268,8 @@ def test_outside_the_exclusion_diamond_at_every_frequency_the_margins_hold():
         k, td = float(10 ** rng.uniform(-1, 1)), float(rng.uniform(0, 0.3))
         tf = qftopt.expressions.zpk.Zpk([k * np.prod(np.abs(poles[1:])) / max(np.prod(np.abs(zeros)), 1e-300)],
                                         [zeros], [poles], [td])
-        d = MARGINS.nichols(item, *(lambda v: (v.real, v.imag))(tf(1j * w)[0]), np.sqrt, np.arctan2, np.log10)
+        value = tf(1j * w)[0]
+        d = MARGINS.nichols(item, value.real, value.imag)
         gm, _, pm, _ = member_margins(tf)
         met = all(m[0] >= -1e-9 for m in MARGINS.member_margins(item, gm, pm).values())
         if d.min() >= 0:

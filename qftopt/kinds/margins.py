@@ -31,8 +31,10 @@ a curve that is straight near the critical point: a line that enters the diamond
 enters one of its four triangles through the outer edge and must leave through an arm (a line
 crosses the outer edge once), so a straight curve that misses the cross misses the diamond;
 only a Nichols curve bending towards the critical point between the arms is kept further away
-than the margins ask. The absolute values are smoothed (``|a| ≈ √(a² + ε²) − ε ≤ |a|``, so the
-smoothed ``D`` is at most ``D``: still sufficient; exact at the diamond's corners). Without a
+than the margins ask. The absolute values are smoothed from below within ``ε`` of 0
+(:func:`~qftopt.kinds.response.abs_below`: equal to ``|a|`` beyond ``ε``, below it inside), so
+the smoothed ``D`` is at most ``D`` (still sufficient) and equal to it at the diamond's corners,
+where the margins bind. Without a
 ``gain_margin_db`` the region's GM is :data:`REGION_GM_DB`, without a ``phase_margin_deg`` its
 PM is :data:`REGION_PM_DEG` (the diamond needs both; the checker judges only what is asked).
 """
@@ -45,7 +47,7 @@ import numpy as np
 
 from qftopt.errors import SpecError
 from qftopt.kinds.base import read_number
-from qftopt.kinds.response import Channel, Requirement, ResponseKind
+from qftopt.kinds.response import NUMPY, Arithmetic, Channel, Requirement, ResponseKind, abs_below
 
 REGION_GM_DB = 1.0
 """The exclusion region's gain half-width (dB) when the entry asks no gain margin."""
@@ -54,7 +56,10 @@ REGION_PM_DEG = 5.0
 """The exclusion region's phase half-width (degrees) when the entry asks no phase margin."""
 
 SMOOTHING = 0.01
-"""The smoothing ``ε`` of ``|ψ|`` and ``|v|`` in ``D``, as a fraction of the region's PM and GM."""
+"""The smoothing width ``ε`` of ``|ψ|`` and ``|v|`` in ``D``, as a fraction of the region's PM and GM."""
+
+NEIGHBOURS = 3
+"""Samples either side of a member's local minimum of ``D`` that enter the NLP with it."""
 
 DEFAULT_OMEGA = (1e-2, 1e3)
 """The frequencies (rad/s) the NLP samples first without an ``omega`` and without other specs."""
@@ -112,6 +117,21 @@ class Margins(ResponseKind):
         side = "" if value >= 0 else " (a gain reduction: conditionally stable)"
         return f"gain margin {abs(value):.2f} dB{side}"
 
+    def select(self, ss, f: np.ndarray, near_db: float, lv: float, spread_k: int) -> np.ndarray:
+        """The samples in or near the diamond: every sample whose ``D`` (plus ``lv``) is below
+        ``near_db``, and each member's local minima along frequency (as ``lower``) with
+        :data:`NEIGHBOURS` samples either side. A Nichols curve slides along frequency as the
+        design moves, so its passage near the critical point is held, not only its closest
+        sample (measured on a PID loop: holding only the closest samples let successive passes
+        of a local solve move the curve through the diamond between them)."""
+        m = f + lv
+        near = np.flatnonzero(m.ravel() < near_db)
+        rows = super().select(ss, f, near_db, lv, spread_k)
+        cols = rows % m.shape[1]
+        shifts = np.arange(-NEIGHBOURS, NEIGHBOURS + 1)
+        around = (rows - cols)[:, None] + np.clip(cols[:, None] + shifts[None, :], 0, m.shape[1] - 1)
+        return np.union1d(near, around.ravel())
+
     def region(self, item) -> tuple:
         """``(GM dB, PM deg)`` of the NLP's exclusion diamond."""
         return item.options.get("gain_margin_db", REGION_GM_DB), item.options.get("phase_margin_deg", REGION_PM_DEG)
@@ -144,17 +164,16 @@ class Margins(ResponseKind):
         gm, pm = self.region(item)
         return margin * (gm / pm) if requirement == "phase_margin_deg" else margin
 
-    def nichols(self, item, re, im, sqrt, atan2, log10):
+    def nichols(self, item, re, im, ops: Arithmetic = NUMPY):
         """The smoothed diamond value ``D`` (dB) of ``L = re + j·im`` (module docstring).
 
-        The arithmetic is generic: pass ``numpy.sqrt, numpy.arctan2, numpy.log10`` for arrays,
-        or a symbolic library's functions for the NLP.
+        ``ops``: the :class:`~qftopt.kinds.response.Arithmetic` of the values (numpy's by
+        default; a symbolic library's in the NLP).
         """
         gm, pm = self.region(item)
-        psi = atan2(-im, -re) * (180.0 / np.pi)
-        v = 10.0 * log10(re * re + im * im)
-        e_psi, e_v = SMOOTHING * pm, SMOOTHING * gm
-        return gm / pm * (sqrt(psi * psi + e_psi * e_psi) - e_psi) + (sqrt(v * v + e_v * e_v) - e_v) - gm
+        psi = ops.atan2(-im, -re) * (180.0 / np.pi)
+        v = 10.0 * ops.log10(re * re + im * im)
+        return gm / pm * abs_below(psi, SMOOTHING * pm, ops) + abs_below(v, SMOOTHING * gm, ops) - gm
 
     def nichols_exact(self, item, value: np.ndarray) -> np.ndarray:
         """The unsmoothed ``D`` (dB) of complex values of ``L`` (``< 0``: inside the diamond)."""

@@ -15,12 +15,52 @@ is a lower bound of 0 on that function: the same rows, selection and margins as 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Callable, Mapping
 
 import numpy as np
 
 from qftopt.kinds.base import Kind
 from qftopt.kinds.bound import LOWER
+
+
+@dataclass(frozen=True)
+class Arithmetic:
+    """The functions a channel's value needs, of one library: numpy's for arrays, a symbolic
+    library's for the NLP (the formulas are written once, in the kinds).
+
+    Attributes
+    ----------
+    sqrt, atan2, log10, abs : callable
+    where : callable
+        ``where(condition, a, b)``: ``a`` where the condition holds, else ``b``.
+    """
+
+    sqrt: Callable
+    atan2: Callable
+    log10: Callable
+    abs: Callable
+    where: Callable
+
+
+NUMPY = Arithmetic(np.sqrt, np.arctan2, np.log10, np.abs, np.where)
+"""numpy's :class:`Arithmetic`."""
+
+
+def abs_below(a, eps: float, ops: Arithmetic):
+    """``|a|`` smoothed from below: ``|a|`` for ``|a| ≥ ε``, ``3a²/(2ε) − a⁴/(2ε³)`` inside.
+
+    Continuously differentiable and at most ``|a|`` (``|a| − p(a) = ε·u(1 − u)²(u + 2)/2 ≥ 0``
+    with ``u = |a|/ε``): a margin built with it is at most the true one, and equal to it away
+    from the kink.
+    """
+    inner = 1.5 * a * a / eps - 0.5 * a * a * a * a / eps ** 3
+    return ops.where(ops.abs(a) >= eps, ops.abs(a), inner)
+
+
+def abs_above(a, eps: float, ops: Arithmetic):
+    """``|a|`` smoothed from above: ``|a|`` for ``|a| ≥ ε``, ``a²/(2ε) + ε/2`` inside
+    (continuously differentiable, at least ``|a|``)."""
+    return ops.where(ops.abs(a) >= eps, ops.abs(a), 0.5 * a * a / eps + 0.5 * eps)
 
 
 @dataclass(frozen=True)

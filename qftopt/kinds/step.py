@@ -28,9 +28,11 @@ rise time: ``max σ·y`` up to ``t10 + tr`` minus 90 % of ``|target|``); the che
 for them is ``check.tolerance_step``.
 
 **The NLP's channels** sample each requirement at (member, time) points, each a smooth
-function ``≥ 0`` whose holding at every time implies the requirement: ``|a|`` as
-``√(a² + ε²) ≥ |a|`` and ``max(a, b)`` as ``(a + b)/2 + (√((a − b)² + ε²) − ε)/2 ≤ max(a, b)``
-keep every channel at most the requirement's margin. The rise time, which no single time
+function ``≥ 0`` whose holding at every time implies the requirement: ``|a|`` smoothed from
+above within ``ε`` of 0 (:func:`~qftopt.kinds.response.abs_above`) and ``max(a, b)`` as
+``(a + b)/2 + |a − b|/2`` with ``|a − b|`` smoothed from below
+(:func:`~qftopt.kinds.response.abs_below`) keep every channel at most the requirement's
+margin, and equal to it beyond ``ε``. The rise time, which no single time
 judges, is asked as *after 10 % the response is at 90 % one rise time later*:
 ``max(0.1·|target| − σ·y(t), σ·y(t + tr) − 0.9·|target|) ≥ 0`` for every ``t``. At ``t = t10``
 that is the rise time itself; later it also asks the response not to fall back below 90 %
@@ -46,7 +48,7 @@ import numpy as np
 
 from qftopt.errors import SpecError, typename
 from qftopt.kinds.base import read_number
-from qftopt.kinds.response import Channel, Requirement, ResponseKind
+from qftopt.kinds.response import NUMPY, Arithmetic, Channel, Requirement, ResponseKind, abs_above, abs_below
 
 DEFAULT_BAND = 0.02
 """Settling band (fraction of the reference) when ``settling_time`` is given alone."""
@@ -229,7 +231,7 @@ class Step(ResponseKind):
 
     # -- the NLP's channels ------------------------------------------------------------------------
 
-    def channel_value(self, item, channel: str, y, y_later, final_value, envelope, sign, sqrt):
+    def channel_value(self, item, channel: str, y, y_later, final_value, envelope, sign, ops: Arithmetic = NUMPY):
         """A channel's NLP value (percent of the reference) at one sample; generic arithmetic.
 
         Parameters
@@ -243,8 +245,8 @@ class Step(ResponseKind):
         sign : float
             The target's sign at the design the samples were made at (:meth:`sign`; the
             member's final value keeps its sign near it).
-        sqrt : callable
-            The square root of the arithmetic (numpy's or a symbolic library's).
+        ops : Arithmetic
+            The arithmetic of the values (numpy's by default, a symbolic library's in the NLP).
         """
         o = item.options
         target = o["final"] if "final" in o else final_value
@@ -256,19 +258,19 @@ class Step(ResponseKind):
         if channel == "overshoot":
             m = o["overshoot"] * ref - sign * (y - target)
         elif channel == "peak":
-            m = o["peak"] - sqrt(y * y + (SMOOTHING * o["peak"]) ** 2)
+            m = o["peak"] - abs_above(y, SMOOTHING * o["peak"], ops)
         elif channel == "settling":
             d = y - target
-            m = o["settling_band"] * ref - sqrt(d * d + eps * eps)
+            m = o["settling_band"] * ref - abs_above(d, eps, ops)
         elif channel == "rise":
             high = sign * target
             a = RISE_LOW * high - sign * y
             b = sign * y_later - RISE_HIGH * high
-            m = 0.5 * (a + b) + 0.5 * (sqrt((a - b) * (a - b) + eps * eps) - eps)
+            m = 0.5 * (a + b) + 0.5 * abs_below(a - b, eps, ops)
         elif channel == "final":
             tol = SMOOTHING * ref
             d = final_value - o["final"]
-            m = tol - sqrt(d * d + (0.1 * tol) ** 2)
+            m = tol - abs_above(d, 0.1 * tol, ops)
         elif channel == "upper_envelope":
             m = envelope - y
         elif channel == "lower_envelope":

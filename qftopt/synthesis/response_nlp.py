@@ -33,6 +33,7 @@ from qftopt.evaluate.response import transfer_functions
 from qftopt.expressions import expr as ex
 from qftopt.kinds import kind_of
 from qftopt.kinds.margins import DEFAULT_OMEGA
+from qftopt.kinds.response import Arithmetic
 from qftopt.spec.members import Family
 from qftopt.synthesis.nlp import Scaling, SpecModel
 from qftopt.synthesis.nlp_stability import FactoredEvaluator, mapped
@@ -64,6 +65,10 @@ _PADE9 = [17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0, 21
 """Coefficients of the [9/9] Padé approximant of ``exp`` (Higham, *Functions of Matrices*, §10.3)."""
 
 
+CASADI = Arithmetic(ca.sqrt, ca.atan2, ca.log10, ca.fabs, ca.if_else)
+"""CasADi's :class:`~qftopt.kinds.response.Arithmetic` (symbolic values of the NLP)."""
+
+
 class NicholsModel(SpecModel):
     """The margins' exclusion-region value ``D(L(jω))`` (dB) of one sample (see the module docstring)."""
 
@@ -72,10 +77,10 @@ class NicholsModel(SpecModel):
         super().__init__(spec, item, scaling)
 
     def _value(self, re, im):
-        return self.kind.nichols(self.item, re, im, ca.sqrt, ca.atan2, ca.log10)
+        return self.kind.nichols(self.item, re, im, CASADI)
 
     def sample_value(self, f: np.ndarray) -> np.ndarray:
-        return self.kind.nichols(self.item, f.real, f.imag, np.sqrt, np.arctan2, np.log10)
+        return self.kind.nichols(self.item, f.real, f.imag)
 
     def bound_db(self, omega: np.ndarray) -> np.ndarray:
         """The bound of every sample: 0 (the diamond value must be ≥ 0)."""
@@ -217,7 +222,7 @@ class StepModel:
 
         y = response(w0s * ts)
         later = response(w0s * (ts + item.options["rise_time"])) if channel.name == "rise" else ca.SX(0)
-        value = self.kind.channel_value(item, channel.name, y, later, final, env, sgn, ca.sqrt)
+        value = self.kind.channel_value(item, channel.name, y, later, final, env, sgn, CASADI)
         tag = f"{item.name}_{channel.name}"
         self.f_db = ca.Function(f"step_{tag}", [x, d], [value])
         self.f_db_grad = ca.Function(f"step_grad_{tag}", [x, d], [value, ca.gradient(value, x)])

@@ -349,7 +349,8 @@ def render(spec: Spec, analyses: dict, optimum_name: str | None = None, extra: d
            f"{a['check'].stability.max_real_pole:.4g} 1/s" if a["check"].stable else
            f"UNSTABLE for {a['check'].stability.unstable_count} members") + "</td>" for a in analyses.values()) + "</tr>")
     h.append("<tr><th>checker verdict</th>" + "".join(
-        f"<td class='{'ok' if a['check'].verified else 'bad'}'>{short_verdict(a['check'])}</td>" for a in analyses.values()) + "</tr>")
+        f"<td class='{'ok' if a['check'].verdict in ('VERIFIED', 'CERTIFIED') else 'bad'}'>{short_verdict(a['check'])}</td>"
+        for a in analyses.values()) + "</tr>")
     for j, it in enumerate(spec.responses):
         for i, q in enumerate(analyses[names[0]]["check"].responses[j].requirements):
             h.append(f"<tr><th>{_e(it.name)}: {_e(q.meaning)}</th>")

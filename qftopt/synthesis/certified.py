@@ -155,12 +155,11 @@ def certify_result(run, result):
                            tolerance_db=result.report.tolerance_db, resume=cert)
             budget.spend(cert, boxes, before)
         cert.state = None  # the searches are not kept with the answer
-        if cert.status == "certified" and not result.report.verified:  # never over a failing sampled member
-            cert.status = "undecided"
-            cert.notes.append("the sampled checker found a failing member: the certificate is withdrawn")
+        cert.withdraw_if_contradicted(result.report)
         entry = {"round": len(history) + 1, "design": dict(result.design), "objective": result.objective,
-                 "status": cert.status, "worst_margin_lower_bound_db": _num(cert.worst_margin_lower_bound_db),
-                 "counterexample": cert.counterexample, "boxes": cert.boxes, "seconds": cert.seconds,
+                 "status": str(cert.status), "worst_margin_lower_bound_db": _num(cert.worst_margin_lower_bound_db),
+                 "counterexample": None if cert.counterexample is None else cert.counterexample.to_dict(),
+                 "boxes": cert.boxes, "seconds": cert.seconds,
                  "stopped_by_time_limit": budget.timed_out and cert.status == "undecided"}
         history.append(entry)
         if opts.progress is not None:
@@ -168,9 +167,9 @@ def certify_result(run, result):
                                nlp_constraints=exchange.last_size.get("constraints", 0),
                                worst_margin_db=result.report.worst_margin_db,
                                members_checked=result.report.members_checked, seconds=time.perf_counter() - t0))
-        if cert.status == "undecided":
+        tighter = _tighter(cert, budget, exchange) if cert.status != "certified" else []
+        if cert.status == "undecided" or tighter:
             undecided.append((result.objective, len(undecided), result, cert))
-        tighter = _tighter(cert, budget, exchange) if cert.status == "undecided" else []
         if tighter and len(history) < CERTIFY_ROUNDS:
             room = exchange.back_off(tighter, BACKOFF_TOLERANCES * spec.check.tolerance_db)
             entry["backoff_db"] = {spec.specs[k].name: v for k, v in room.items()}
@@ -210,6 +209,10 @@ def certify_result(run, result):
         return _finish(run, result, cert, history, "certified", message)
     # room for the proof that did not lead to one: the cheapest design left undecided is the answer
     _, _, result, cert = min(undecided, key=lambda u: u[:2])
+    if cert.boxes == 0 and cert.notes:  # no search could run: a larger budget would not help
+        return _finish(run, result, cert, history, "undecided",
+                       f"verified on {result.report.members_checked} sampled members; not certified: "
+                       + "; ".join(cert.notes))
     message = (f"verified on {result.report.members_checked} sampled members; certification undecided "
                f"({budget.boxes_spent} boxes over {len(history)} certifications): {_undecided(cert)}; "
                f"{_raise(budget)}{room}")
@@ -235,13 +238,11 @@ def _raise(budget: CertificationBudget) -> str:
 
 
 def _tighter(cert, budget: CertificationBudget, exchange) -> list:
-    """The specs an undecided certificate leaves with a bound below −tolerance (none proven,
-    or a lower one) and no reason, while the budget lasts: with more margin they can be proved."""
-    if budget.exhausted or exchange.time_left() <= 0 or cert.stability["status"] == "counterexample":
+    """The specs that more margin could prove (:meth:`qftopt.certify.Certificate.needs_room`),
+    while the budget lasts."""
+    if budget.exhausted or exchange.time_left() <= 0:
         return []
-    tol = cert.tolerance_db
-    return [name for name, s in cert.specs.items() if s["status"] == "undecided" and not s.get("reason")
-            and (s["lower_bound_db"] is None or s["lower_bound_db"] < -tol)]
+    return cert.needs_room()
 
 
 def _finish(run, result, cert, history: list, status: str, message: str):

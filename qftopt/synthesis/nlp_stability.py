@@ -58,14 +58,17 @@ does land on such points; a positive floor keeps every accepted point strictly i
 _MAPPED: dict = {}
 
 
-def mapped(fn: ca.Function, n: int) -> ca.Function:
-    """``fn.map(n)``, built once per function and count (building a map costs about 1 ms)."""
-    key = (id(fn), n)
+def mapped(fn: ca.Function, n: int, summed: bool = False) -> ca.Function:
+    """``fn.map(n)``, built once per function and count (building a map costs about 1 ms); with
+    ``summed``, the map whose first input is shared and whose first output is summed over the
+    ``n`` calls (a weighted sum of per-sample Hessians)."""
+    key = (id(fn), n, summed)
     hit = _MAPPED.get(key)
     if hit is None or hit[0] is not fn:
         if len(_MAPPED) > 512:
             _MAPPED.clear()
-        hit = _MAPPED[key] = (fn, fn.map(n))
+        made = fn.map(f"{fn.name()}_sum", "serial", n, [0], [0]) if summed else fn.map(n)
+        hit = _MAPPED[key] = (fn, made)
     return hit[1]
 
 
@@ -642,6 +645,24 @@ class StabilitySet:
     def degree(self, x: np.ndarray) -> float:
         """Stability degree at ``x``: minus the largest real part of any tunable-dependent root (1/s)."""
         return float(min((d.min() for d in self.pattern_degrees(x) if d.size), default=np.inf))
+
+    def degrees(self, xs: np.ndarray) -> np.ndarray:
+        """:meth:`degree` at every row of ``xs``, the same numbers, from one evaluation of the
+        coefficients and one batch of companion matrices per pattern (the global phase screens
+        hundreds of designs; one :meth:`degree` call per design cost 1.4 ms on the paper)."""
+        xs = np.atleast_2d(np.asarray(xs, dtype=float))
+        out = np.full(len(xs), np.inf)
+        for pat in self.patterns:
+            m = len(pat.members)
+            if not m:
+                continue
+            pv = self.pv[pat.members]
+            f = mapped(self.model._coef_fns[pat.factor], len(xs) * m)
+            c = np.asarray(f(np.repeat(xs, m, axis=0).T, np.tile(pv, (len(xs), 1)).T)).T
+            c = c.reshape(len(xs) * m, -1)[:, pat.low:pat.high + 1]
+            d = _degrees(_roots_ascending(c), len(c)).reshape(len(xs), m)
+            out = np.minimum(out, d.min(axis=1))
+        return out
 
 
 def maximize_degree(sset: StabilitySet, x0: np.ndarray, bounds: tuple, cap: float,

@@ -61,6 +61,12 @@ SMOOTHING = 0.01
 NEIGHBOURS = 3
 """Samples either side of a member's local minimum of ``D`` that enter the NLP with it."""
 
+CLUSTER = 8
+"""Frequencies the exchange adds either side of a critical crossing."""
+
+CLUSTER_STEP = 0.002
+"""Their spacing, as a step of ``ln ω``."""
+
 DEFAULT_OMEGA = (1e-2, 1e3)
 """The frequencies (rad/s) the NLP samples first without an ``omega`` and without other specs."""
 
@@ -131,6 +137,13 @@ class Margins(ResponseKind):
         shifts = np.arange(-NEIGHBOURS, NEIGHBOURS + 1)
         around = (rows - cols)[:, None] + np.clip(cols[:, None] + shifts[None, :], 0, m.shape[1] - 1)
         return np.union1d(near, around.ravel())
+
+    def exchange_points(self, channel: str, point: float) -> np.ndarray:
+        """A crossing and :data:`CLUSTER` frequencies either side of it, :data:`CLUSTER_STEP`
+        apart (relative): the crossing moves as the design does, and ``D`` has a kink at it (the
+        ``|v|`` of a 0 dB crossing), so a lone sample at the old crossing holds the new one only
+        to first order in the shift."""
+        return float(point) * np.exp(CLUSTER_STEP * np.arange(-CLUSTER, CLUSTER + 1))
 
     def region(self, item) -> tuple:
         """``(GM dB, PM deg)`` of the NLP's exclusion diamond."""

@@ -138,6 +138,23 @@ class ResponseKind(Kind):
         """The entry's :class:`Channel` objects in the NLP."""
         raise NotImplementedError
 
+    def exchange_points(self, channel: str, point: float) -> np.ndarray:
+        """The points the exchange adds to a channel's samples for one critical point.
+
+        Parameters
+        ----------
+        channel : str
+            The channel's name.
+        point : float
+            The critical frequency (rad/s) or time (s) the checker found.
+
+        Returns
+        -------
+        ndarray
+            The critical point alone (a kind may add points about it).
+        """
+        return np.array([float(point)])
+
     def figure(self, requirement: str, value: float) -> str:
         """A member's own figure for a requirement, in words with its unit (the report's text)."""
         return f"{requirement} {value:.4g}"

@@ -26,6 +26,7 @@ import numpy as np
 
 from qftopt.errors import SpecError
 from qftopt.expressions import expr as ex
+from qftopt.kinds import kind_of
 from qftopt.spec import members as mem
 from qftopt.spec.format import Spec
 from qftopt.synthesis import nyquist_rows
@@ -271,7 +272,7 @@ class Exchange:
             for cp in res.critical:
                 k = self.samples.channel(j, cp.channel)
                 if k is not None and cp.scaled_margin < threshold_db:
-                    freqs.setdefault(k, []).append(cp.point)
+                    freqs.setdefault(k, []).extend(kind_of(self.spec.responses[j]).exchange_points(cp.channel, cp.point))
                     members.append(self.member_family(cp.member))
         for bad in report.stability.unstable_members:
             members.append(self.member_family(bad["member"]))

@@ -138,6 +138,10 @@ class Margins(ResponseKind):
         around = (rows - cols)[:, None] + np.clip(cols[:, None] + shifts[None, :], 0, m.shape[1] - 1)
         return np.union1d(near, around.ravel())
 
+    def lowest_frequency(self, item) -> float:
+        """The entry's lowest frequency, else the lowest of :data:`DEFAULT_OMEGA` (rad/s)."""
+        return item.omega.min if item.omega is not None else DEFAULT_OMEGA[0]
+
     def exchange_points(self, channel: str, point: float) -> np.ndarray:
         """A crossing and :data:`CLUSTER` frequencies either side of it, :data:`CLUSTER_STEP`
         apart (relative): the crossing moves as the design does, and ``D`` has a kink at it (the

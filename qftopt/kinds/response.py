@@ -138,6 +138,11 @@ class ResponseKind(Kind):
         """The entry's :class:`Channel` objects in the NLP."""
         raise NotImplementedError
 
+    def lowest_frequency(self, item) -> float | None:
+        """The lowest frequency (rad/s) the entry constrains, for the default stability degree
+        (:func:`qftopt.spec.format.stability_degree`); ``None`` when the entry does not say."""
+        return None
+
     def exchange_points(self, channel: str, point: float) -> np.ndarray:
         """The points the exchange adds to a channel's samples for one critical point.
 

@@ -152,6 +152,11 @@ class Step(ResponseKind):
             return f"final value {value:.6g}"
         return f"y = {value:.4g} at the envelope's worst point"
 
+    def lowest_frequency(self, item) -> float | None:
+        """One over the horizon (rad/s), ``None`` without one (:meth:`horizon`)."""
+        h = self.horizon(item)
+        return 1.0 / h if h else None
+
     def horizon(self, item) -> float | None:
         """The horizon (s): the entry's, or the longest time its keys reach; ``None`` without any."""
         o = item.options

@@ -811,6 +811,27 @@ def _solve_settings(data: Any) -> dict:
     return out
 
 
+DEFAULT_DEGREE_FRACTION = 1e-3
+"""Default stability degree: this fraction of the lowest frequency any spec constrains."""
+
+DEFAULT_LOWEST_FREQUENCY = 1e-2
+"""The lowest frequency (rad/s) of a spec whose entries name none (step specs without a horizon)."""
+
+
+def stability_degree(spec: "Spec") -> float:
+    """The stability degree a solve asks of every closed-loop pole (1/s): the spec's
+    ``solve.stability_degree``, or :data:`DEFAULT_DEGREE_FRACTION` times the lowest frequency of
+    any spec range (a response spec's from its kind, else :data:`DEFAULT_LOWEST_FREQUENCY`)."""
+    from qftopt.kinds import kind_of
+
+    given = spec.solve.get("stability_degree")
+    if given is not None:
+        return float(given)
+    lows = [item.omega.min for item in spec.specs]
+    lows += [w for w in (kind_of(item).lowest_frequency(item) for item in spec.responses) if w is not None]
+    return DEFAULT_DEGREE_FRACTION * min(lows, default=DEFAULT_LOWEST_FREQUENCY)
+
+
 def _parameters(data: Any, scenario_data: Any) -> tuple[dict, dict]:
     if data is None:  # left out: the blocks hold numbers (and scenario values) only
         data = {}

@@ -165,8 +165,7 @@ def judge_responses(spec, design: dict, family, describe, settings) -> list:
 
 
 def _tolerance(settings, unit: str) -> float:
-    return {"dB": settings.tolerance_db, "deg": getattr(settings, "tolerance_deg", 0.01)}.get(
-        unit, getattr(settings, "tolerance_step", 1e-4))
+    return {"dB": settings.tolerance_db, "deg": settings.tolerance_deg}.get(unit, settings.tolerance_step)
 
 
 def _worst_members(margins: np.ndarray, count: int = CRITICAL_MEMBERS) -> np.ndarray:

@@ -154,6 +154,8 @@ def run(name: str, maxiter: int, seed: int) -> dict:
     c0, w0 = cpu_seconds(), time.perf_counter()
     result = qftopt.solve(spec)
     solve_cpu, solve_wall = cpu_seconds() - c0, time.perf_counter() - w0
+    print(f"{name}: qftopt {result.status}, objective {result.objective:.6g} ({solve_cpu:.1f} s CPU, "
+          f"{solve_wall:.1f} s wall), design {result.design}", flush=True)
     judge = Judge(spec)
     c0, w0 = cpu_seconds(), time.perf_counter()
     de = differential_evolution(judge.objective, judge.bounds, constraints=NonlinearConstraint(judge.margins, 0.0, np.inf),

@@ -296,6 +296,10 @@ class PneumaticParams:
         """``C1 Kf / sqrt(T)`` [s/m]: ``mdot = coeff * opening * Pu * f(Pd/Pu)``."""
         return self.C1 * self.Kf / math.sqrt(self.T)
 
+    def volumes(self, x_p: float) -> tuple[float, float]:
+        """Chamber volumes ``(V1, V2)`` [m^3] at piston position ``x_p``."""
+        return self.V10 + self.A * x_p, self.V20 - self.A * x_p
+
 
 # ---------------------------------------------------------------------------
 # Orifice law (2)

@@ -165,6 +165,13 @@ def test_maps_not_implemented_are_refused_with_their_key(method):
         qftopt.load_spec(data)
 
 
+def test_response_kinds_are_refused_in_a_sampled_loop_with_their_key():
+    data = integrator()
+    data["specs"].append({"name": "m", "kind": "margins", "gain_margin_db": 6, "phase_margin_deg": 45})
+    with pytest.raises(SpecError, match=r"specs\[1\]\.kind: the margins kind .* frequency-response kinds only"):
+        qftopt.load_spec(data)
+
+
 def test_sampled_keys_need_sampling_time():
     data = yaml.safe_load(ISSUE_YAML)
     data.pop("sampling_time")

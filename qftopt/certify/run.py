@@ -78,6 +78,24 @@ def certification_tolerance(spec, tolerance_db: float | None = None) -> float:
                         f"every margin ≥ −tolerance), got {tol:g} dB", path, file=spec.file)
     return tol
 
+RESPONSES_NOT_CERTIFIED = ("the certifier does not cover the {kind!r} kind yet (no enclosures of loop crossings or "
+                           "step responses): judged by the sampled checker only")
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A closed loop only the response specs have (``L/(1 + L)`` of a margins spec): its
+    stability is certified as a spec's closed loop is.
+
+    Attributes
+    ----------
+    expr_name : str
+    expr : Node
+    """
+
+    expr_name: str
+    expr: Any
+
 
 @dataclass
 class LoopSearch:
@@ -232,7 +250,9 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
             state.margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db,
                                                             floor=state.floor_db)
     seen: dict = {}
-    for item in spec.specs:
+    names = {it.expr_name for it in spec.specs}
+    loops = [ClosedLoop(k, v) for k, v in spec.response_loops().items() if k not in names]
+    for item in list(spec.specs) + loops:
         for scen in scopes:
             label = f"{item.expr_name} [{scen}]" if scen else item.expr_name
             if spec.measured_in(item.expr):
@@ -345,6 +365,9 @@ def _answer(spec, state: CertifierState, boxes: int, seconds: float, executor_na
             entry.left = m.left()
             fractions.append(entry.left.volume_fraction)
         specs[item.name] = entry
+    for item in spec.responses:  # no enclosures of crossings or step responses yet: never certified
+        specs[item.name] = SpecCertificate(Status.UNDECIDED, None, None, 0,
+                                           reason=RESPONSES_NOT_CERTIFIED.format(kind=item.kind))
     loops, stab_cx = {}, []
     for label, ls in state.loops.items():
         s = ls.search

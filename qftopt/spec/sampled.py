@@ -233,6 +233,9 @@ def apply(spec, data: Mapping):
 
     T = sampling_time(data)
     delay = computation_delay(data)
+    for item in spec.responses:
+        raise SpecError(f"the {item.kind} kind is judged on a continuous loop's crossings or step response; a sampled "
+                        "loop (sampling_time) takes the frequency-response kinds only", f"{item.origin.path}.kind")
     _check_ranges(spec, T)
     controllers = _controllers(spec, data, T)
     controller_w = {name: _discretized(spec, name, controllers, T) for name in controllers}

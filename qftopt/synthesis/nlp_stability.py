@@ -307,6 +307,7 @@ class StabilityModel:
         self.x = ca.SX.sym("x", len(scaling.names))
         # a measured block has no rational model: no stability rows (the checker's Nyquist count judges)
         exprs = {} if spec.measured else {item.expr_name: item.expr for item in spec.specs}
+        exprs.update({k: v for k, v in spec.response_loops().items() if k not in exprs and not spec.measured})
         self.held = None
         if spec.sampled is not None and not spec.measured:  # rows in w: |z| < 1 is Re w < 0
             exprs = sampled_rows.closed_loops(spec)

@@ -14,11 +14,12 @@ import dataclasses
 
 import numpy as np
 
-from qftopt.common.forked import Forked
+from qftopt.common.workers import default_workers
 from qftopt.spec import members as mem
 from qftopt.spec.format import MEASURED_KEY
 from qftopt.synthesis import global_search as gs
 from qftopt.synthesis import nyquist_start
+from qftopt.synthesis.basins import BasinSearch
 from qftopt.synthesis.exchange import Exchange, canonical_order, solution_order
 from qftopt.synthesis.nlp import worst_margins
 from qftopt.synthesis.nlp_stability import maximize_degree
@@ -60,6 +61,8 @@ class Starts:
     Parameters
     ----------
     exchange : Exchange
+    screen_points : int or None
+        Points the global phase screens (default :attr:`SolveOptions.screen_points`).
 
     Attributes
     ----------
@@ -69,11 +72,17 @@ class Starts:
         Fewest sampled members left with the wrong Nyquist count, once searched.
     best_degree : tuple
         ``(degree, x)``: the best stability degree (1/s) a start reached, and that start.
+    second_pass : list of LocalSolution
+        Minima of the global phase's later batches (:mod:`qftopt.synthesis.basins`), best
+        first, distinct from the starts: the exchange rounds try each that is cheaper than
+        their answer.
     """
 
-    def __init__(self, exchange: Exchange):
+    def __init__(self, exchange: Exchange, screen_points: int | None = None):
         self.exchange = exchange
+        self.screen_points = exchange.options.screen_points if screen_points is None else screen_points
         self.screen = None
+        self.second_pass: list = []
         self.nyquist_missed = None
         self.best_degree: tuple = (-np.inf, None)
         self._stable = None
@@ -160,6 +169,13 @@ class Starts:
         self._stable = canonical_order(unique)
         return self._stable
 
+    def stable_or_none(self) -> list:
+        """:meth:`stable`, or no start where no start can be made stable."""
+        try:
+            return self.stable()
+        except NoStabilizer:
+            return []
+
     def all(self) -> list[np.ndarray]:
         """Reference designs (with ``reference_starts``), the initial values and the screened
         points of the global phase.
@@ -201,40 +217,40 @@ class Starts:
         small = Exchange(ex.spec, dataclasses.replace(ex.options, reference_starts=False, progress=None),
                          family=fam.take(idx), clock_start=ex.t0, obj_scale=ex.obj_scale)
         try:
-            starts = Starts(small).stable()
             # both paths of the multi-start: with rows shared between starts and without (each
-            # reaches basins the other misses: docs/global_search.md); the starts without shared
-            # rows are independent, so with ``parallel`` they run in forked workers meanwhile
-            apart = Forked(small.unshared_start, starts) if ex.options.parallel else None
-            sols = small.multistart(starts)
-            unshared = apart.results() if apart is not None else [small.unshared_start(x) for x in starts]
-            for _, iterations in unshared:
-                small.iterations += iterations
-            sols = sorted(sols + [s for found, _ in unshared for s in found], key=solution_order)
+            # reaches basins the other misses: docs/global_search.md), in batches while more
+            # basins are likely (qftopt.synthesis.basins)
+            first = Starts(small)
+            search = BasinSearch(first, lambda points: Starts(small, points), self.workers())
+            sols, later = search.run()
             if not any(s.feasible for s in sols):
                 # nothing feasible from the minimizations: the least violation from every start,
                 # and a minimization from each design that meets the samples
-                for s in small.multistart(starts, least_violation=True):
+                for s in small.multistart(first.stable(), least_violation=True):
                     if s.t is not None and s.t <= 0:
                         sols.append(small.local_solve(s.x))
                 sols.sort(key=solution_order)
         except NoStabilizer:
             return None
         ex.iterations += small.iterations
-        kept = []
-        for s in sols:  # feasible first, by objective; then by violation
-            if len(kept) >= GLOBAL_KEEP or (kept and not s.feasible):
-                break
-            if not any(np.allclose(s.x, y, rtol=1e-6, atol=1e-6) for y in kept):
-                kept.append(s.x)
+        kept = [s.x for s in _best_distinct(sols, [])]
+        self.second_pass = _best_distinct([s for s in later if s.feasible], kept)
         return kept
+
+    def workers(self) -> int:
+        """Processes for independent local solves (:attr:`SolveOptions.workers`; one without
+        ``parallel``)."""
+        opts = self.exchange.options
+        if not opts.parallel:
+            return 1
+        return opts.workers if opts.workers is not None else default_workers()
 
     def screened(self) -> tuple[list, list]:
         """The global phase: Sobol' points of the box scored on the sampled problem, and the
         ``starts`` selected from them (stable ones, and unstable ones to stabilize)."""
         ex = self.exchange
         lo, hi = ex.scaling.bounds()
-        xs = gs.sobol_points(lo, hi, ex.options.screen_points, ex.options.seed)
+        xs = gs.sobol_points(lo, hi, self.screen_points, ex.options.seed)
         sset = ex.stability_set(ex.scaling.to_x(ex.initial_design()))
         if sset.fixed_unstable:
             return [], []
@@ -242,3 +258,17 @@ class Starts:
                        getattr(sset, "degrees", None), lambda xs: -worst_margins(ex.samples.sets, xs))
         self.screen = sc
         return gs.select(sc, lo, hi, ex.options.starts, max(ex.sigma, ex.degree_floor))
+
+
+def _best_distinct(sols: list, avoid: list) -> list:
+    """At most :data:`GLOBAL_KEEP` solutions of ``sols`` (best first), feasible first and the
+    infeasible only when none is, each distinct from the others and from the designs ``avoid``
+    (within 1e-6)."""
+    kept: list = []
+    for s in sols:
+        if len(kept) >= GLOBAL_KEEP or (kept and not s.feasible):
+            break
+        if not any(np.allclose(s.x, y, rtol=1e-6, atol=1e-6) for y in [k.x for k in kept] + list(avoid)):
+            kept.append(s)
+    return kept
+

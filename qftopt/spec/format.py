@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from qftopt.expressions import expr as ex
+from qftopt.spec import mimo
 from qftopt.spec import structures as st
 from qftopt.kinds import KINDS
 from qftopt.kinds import loop as loop_kinds
@@ -28,7 +29,7 @@ from qftopt.errors import SpecError
 TOP_KEYS = (
     "name", "description", "source", "parameters", "scenarios", "nominal_scenario", "sampling",
     "blocks", "tunables", "specs", "objective", "reference_designs", "check", "solve",
-    "views", "simulation", "controller", "loop", "certify",
+    "views", "simulation", "controller", "loop", "certify", "plant", "prefilter",
 )
 REQUIRED_TOP = ("parameters", "blocks", "tunables", "specs", "objective")
 
@@ -418,6 +419,8 @@ class Spec:
         How the QFT views see the loop (:mod:`qftopt.spec.views`), checked at load time.
     certify : CertifySettings
         Settings of the certifier (``certify:``).
+    mimo : MimoLoop or None
+        The square multivariable loop of a spec with ``plant:`` (:mod:`qftopt.spec.mimo`).
     """
 
     name: str
@@ -445,6 +448,7 @@ class Spec:
     notes: list = field(default_factory=list)
     views: Any = field(default=None, repr=False)
     certify: CertifySettings = field(default_factory=CertifySettings)
+    mimo: Any = None
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import spec_repr
@@ -479,6 +483,13 @@ class Spec:
         """Whether a spec expression or the loop holds a delay ``exp(-tau*s)``."""
         roots = [item.expr for item in self.specs if item.expr is not None] + list(self.loop.values())
         return any(ex.has_delay(node, self.blocks) for node in roots)
+
+    def stability_functions(self) -> dict:
+        """Name → expression whose poles decide closed-loop stability: every spec expression, or
+        for a multivariable loop its characteristic function (:meth:`MimoLoop.stability_functions`)."""
+        if self.mimo is not None:
+            return self.mimo.stability_functions()
+        return {item.expr_name: item.expr for item in self.specs}
 
     @property
     def free_tunables(self) -> list[str]:
@@ -646,6 +657,9 @@ def _check_unicode(data: Any, path: str) -> None:
 def _build(data: Mapping, file: str) -> Spec:
     _check_unicode(data, "")
     data = _convert_interop(data)
+    mimo_plan = None
+    if mimo.is_mimo(data):  # a matrix plant: its entries and elements become blocks (qftopt/spec/mimo.py)
+        data, mimo_plan = mimo.expand(data)
     required = REQUIRED_TOP if "controller" not in data else tuple(k for k in REQUIRED_TOP if k not in ("blocks", "tunables"))
     has_measured = isinstance(data.get("blocks"), Mapping) and any(isinstance(v, Mapping) for v in data["blocks"].values())
     if has_measured:  # a wholly measured family needs no parameters
@@ -728,6 +742,8 @@ def _build(data: Mapping, file: str) -> Spec:
     from qftopt.spec.proper import check_proper
     from qftopt.spec.views import view_settings
 
+    if mimo_plan is not None:
+        spec.mimo = mimo_plan.finish(spec)
     check_proper(spec)
     spec.views = view_settings(spec)
     return spec

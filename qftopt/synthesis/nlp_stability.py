@@ -299,7 +299,7 @@ class StabilityModel:
         self.spec, self.scaling = spec, scaling
         self.x = ca.SX.sym("x", len(scaling.names))
         # a measured block has no rational model: no stability rows (the checker's Nyquist count judges)
-        exprs = {} if spec.measured else {item.expr_name: item.expr for item in spec.specs}
+        exprs = {} if spec.measured else spec.stability_functions()
         used = set()
         for node in exprs.values():
             used |= _names_deep(node, spec.blocks)

@@ -415,10 +415,13 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                 extra = mem.concat(found)
                 dense.add(extra, offset=len(family))
                 family = mem.concat([family, extra])
-        closed_loops = {item.expr_name: item.expr for item in spec.specs}
+        closed_loops = spec.stability_functions()
+        own_forms = spec.mimo is not None  # a loop's characteristic function, not the specs' expressions
         instability = InstabilitySearch(reason="off (check.instability_search)")
         if getattr(settings, "instability_search", True):
             forms = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
+            if own_forms:
+                forms = transfer_functions(spec, family, design, closed_loops, rational_only=False)
             instability = search_instability(spec, family, design, closed_loops, forms)
             if instability.members:
                 extra = mem.concat(instability.members)
@@ -432,7 +435,7 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         for item, (margin, hi, lo, omega) in zip(spec.specs, dense.margins()):
             results.append(_refine(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), margin,
                                    hi, lo, omega, describe, settings.tolerance_db, between=item.omega.data is None))
-        stability = check_stability(spec, family, design, closed_loops, describe, tfs)
+        stability = check_stability(spec, family, design, closed_loops, describe, None if own_forms else tfs)
         verified = all(r.met for r in results) and stability.stable and stability.nyquist_agrees
         for item, r in zip(spec.specs, results):
             _design_frequency_margin(item, ev.margin_function(item, magnitude_tfs[item.expr_name], family), r,

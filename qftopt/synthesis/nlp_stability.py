@@ -575,12 +575,18 @@ class StabilitySet:
         w0 = np.exp(np.nanmean(logm, axis=1)) if logm.shape[1] else np.ones(len(coeffs))
         w0 = np.where(np.isfinite(w0) & (w0 > 0), w0, 1.0)
         lead = coeffs[:, -1]
-        sgn = np.where(lead < 0, -1.0, 1.0)
         n = coeffs.shape[1] - 1
+        # The sign, times a power of two that brings the scaled leading coefficient near 1: the
+        # rows are homogeneous in the coefficients, so this changes no row's sign and, being a
+        # power of two, no rounding; it keeps a high-degree factor's Hurwitz determinants in range.
+        size = np.abs(lead) * w0 ** n
+        exponent = np.where(np.isfinite(size) & (size > 0), np.round(np.log2(np.where(size > 0, size, 1.0))), 0.0)
+        gauge = np.ldexp(1.0, -exponent.astype(int))
+        sgn = np.where(lead < 0, -1.0, 1.0) * gauge
         count = len(coeffs)
         r = np.where(np.isfinite(mags), mags, w0[:, None]) / w0[:, None]
         r = np.maximum(r, FLOOR)
-        ref = _poly(-r.astype(complex))[:, ::-1].real * (np.abs(lead) * w0 ** n)[:, None]  # ascending, scaled s
+        ref = _poly(-r.astype(complex))[:, ::-1].real * (size * gauge)[:, None]  # ascending, scaled s
         raw = mapped(pat.raw, count)
         reference = np.asarray(raw(ref.T, np.zeros((1, count)))).T.reshape(count, pat.n_rows)
         reference = np.where(np.abs(reference) > 0, np.abs(reference), 1.0)

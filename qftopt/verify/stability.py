@@ -128,7 +128,11 @@ def check_stability(spec: Spec, family: Family, design: dict, nodes: dict, descr
     tfs = {name: tf for name, tf in tfs.items() if tf is not None}
     if delayed:
         result.method = "poles and nyquist" if tfs else "nyquist"
-        bad_any |= nyquist_loop(spec, family, design, describe, result, delayed)
+        if spec.mimo is not None:  # the multivariable count on det(I + PG)
+            from qftopt.verify.mimo_stability import nyquist_mimo as count
+        else:
+            count = nyquist_loop
+        bad_any |= count(spec, family, design, describe, result, delayed)
     for name, tf in tfs.items():
         poles = tf.poles
         re = np.where(np.isnan(poles), -np.inf, poles.real)

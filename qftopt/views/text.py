@@ -92,7 +92,9 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     st = report.stability
     method = getattr(st, "method", "poles")
     decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed or measured loop)",
-               "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops"}[method]
+               "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops",
+               "multivariable nyquist": "the multivariable Nyquist criterion on det(I + PG) (a delayed or measured "
+                                        "plant)"}[method]
     if st.stable:
         largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"
                    if np.isfinite(st.max_real_pole) else "no finite pole list")

@@ -288,6 +288,10 @@ def expand(data: Mapping) -> tuple:
         elements[key] = name
         return name
 
+    for kind in ("S", "T", "SP", "GS"):  # every element is a block, for the views and the Python API
+        for i in range(1, n + 1):
+            for j in range(1, n + 1):
+                element(kind, (i, j), "plant")
     for i in range(1, n + 1):
         element("L", (i,), "plant")
         if controller[i - 1][i - 1]:

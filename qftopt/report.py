@@ -24,7 +24,7 @@ import numpy as np
 
 from qftopt.common.verdicts import short_verdict
 from qftopt.spec import members as mem
-from qftopt.views import plot
+from qftopt.views import loops, plot
 from qftopt.views import prefilter as pf
 from qftopt.views.bounds import compute_bounds
 from qftopt.verify.check import check
@@ -59,6 +59,8 @@ def analyze(spec: Spec, design: dict, settings: ViewSettings | None = None, repo
     if bounds:
         out["bounds"] = compute_bounds(spec, design, st)
         out["loop_margins"] = out["bounds"].loop_margins(spec, design, st)
+        if spec.mimo is not None:  # a chart per loop, the other loops closed
+            out["loop_bounds"] = loops.loop_bounds(spec, design, st)
     f = None
     if spec.measured:
         # measured blocks: known at their measured frequencies only, no time-domain model, and
@@ -127,6 +129,11 @@ def _nichols_figure(spec, name: str, a: dict, settings=None):
     return plot.nichols(spec, a["design"], a["bounds"], f"{name}: QFT bounds and nominal loop", settings)[0]
 
 
+def _loop_figure(spec, name: str, a: dict, i: int, settings=None):
+    st = loops.loop_settings(spec, i, settings)
+    return plot.nichols(spec, a["design"], a["loop_bounds"][i], f"{name}, {loops.title(spec, i)}", st)[0]
+
+
 def _families_figure(spec, name: str, a: dict, settings=None):
     fam = a.get("tracking_family") or pf.checker_members(spec)
     return plot.families(spec, a["design"], fam, a.get("prefilter"), f"{name}: closed-loop families", settings)[0]
@@ -142,7 +149,11 @@ def figure_makers(spec, analyses: dict, settings: ViewSettings | None = None) ->
     blocks: they have no time-domain model), in page order."""
     makers = {}
     for name, a in analyses.items():
-        makers[f"nichols_{_slug(name)}"] = partial(_nichols_figure, spec, name, a, settings)
+        if a.get("loop_bounds"):
+            for i in a["loop_bounds"]:
+                makers[f"nichols_{_slug(name)}_loop{i + 1}"] = partial(_loop_figure, spec, name, a, i, settings)
+        else:
+            makers[f"nichols_{_slug(name)}"] = partial(_nichols_figure, spec, name, a, settings)
         makers[f"families_{_slug(name)}"] = partial(_families_figure, spec, name, a, settings)
     if all(a.get("steps") is not None for a in analyses.values()):
         makers["steps"] = partial(_steps_figure, spec, analyses, settings)  # none for measured blocks

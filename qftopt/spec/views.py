@@ -233,6 +233,9 @@ def _complete(spec, values: dict) -> ViewSettings:
                             f"views.{key}")
         return node
 
+    mimo = spec.mimo
+    if mimo is not None and mimo.loop_entries[0] is not None:  # a matrix loop: its first loop by default
+        loop = {"C": mimo.loop_entries[0], "P": mimo.element("Peq[1]")}
     controller = values.get("controller", loop.get("C"))
     if controller is not None and controller not in spec.blocks:
         raise SpecError(f"the controller {controller!r} is not a block; blocks: {', '.join(spec.blocks)}",

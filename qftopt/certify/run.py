@@ -217,7 +217,8 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
     stab_searches: dict = {}
     stab_notes: dict = {}
     seen: dict = {}
-    for item in spec.specs:
+    for name, node in spec.stability_functions().items():  # the specs' expressions, or a loop's χ
+        item = StabilityFunction(name, node)
         for scen in scopes:
             label = f"{item.expr_name} [{scen}]" if scen else item.expr_name
             if spec.measured_in(item.expr):
@@ -374,6 +375,20 @@ def _answer(spec, design, tol, margin_searches, spec_notes, stab_searches, stab_
                        specs=specs, stability=stability, counterexample=cx, boxes=int(boxes), seconds=float(seconds),
                        undecided_fraction=float(max(fractions)), tolerance_db=float(tol),
                        executor=executor_name, notes=notes)
+
+
+@dataclass(frozen=True)
+class StabilityFunction:
+    """A closed-loop function whose poles the certifier proves stable (:meth:`Spec.stability_functions`).
+
+    Attributes
+    ----------
+    expr_name : str
+    expr : Node
+    """
+
+    expr_name: str
+    expr: Any
 
 
 def _member(spec, scen: str, theta) -> tuple:

@@ -362,3 +362,59 @@ def test_2x2_solve_is_verified_and_its_verdict_is_python_controls():
         assert np.all(control.feedback(P * G, np.eye(2)).poles().real < 0)
         S11 = response(closed_loop_elements(P, G)["S"], np.logspace(-2, 2, 200))[0, 0]
         assert np.abs(S11).max() <= 1.6 * 10 ** (0.01 / 20)
+
+
+# ------------------------------------------------------------------------- measured entries
+
+
+def test_measured_entry_nyquist_verdicts_equal_the_rational_plants(tmp_path):
+    """P[1,1] given as data measured from k/(s + 1) for three gains k; the other entries rational.
+    The Nyquist count on det(I + PG) at the measured frequencies gives the verdicts the exact
+    characteristic polynomial of the same plants gives (python-control's closed-loop poles)."""
+    gains = [1.0, 4.0, 40.0]
+    omega = np.logspace(-3, 4, 2000)
+    rows = ["member,omega,real,imag"]
+    for m, k in enumerate(gains):
+        h = k / (1j * omega + 1)
+        rows += [f"m{m},{float(w)!r},{float(v.real)!r},{float(v.imag)!r}" for w, v in zip(omega, h)]
+    (tmp_path / "p11.csv").write_text("\n".join(rows) + "\n")
+    data = {"plant": [[{"frd": "p11.csv"}, "2/(s + 3)"], ["-3/(s + 2)", "1/(s + 1)"]],
+            "controller": {"diagonal": [{"name": "G1", "structure": "pi"}, {"name": "G2", "structure": "pi"}]},
+            "specs": [{"name": "m", "kind": "upper", "expr": "S[1,1]", "bound": 10, "omega": {"min": 0.01, "max": 10}}],
+            "objective": "G1_kp"}
+    path = tmp_path / "measured.yaml"
+    path.write_text(yaml.safe_dump(data))
+    spec = qftopt.load_spec(str(path))
+    assert not spec.mimo.rational
+    from qftopt.verify.stability import check_stability
+
+    family = mem.design_members(spec)
+    seen = set()
+    for design in ({"G1_kp": 1.0, "G1_ki": 0.5, "G2_kp": 1.0, "G2_ki": 0.5},
+                   {"G1_kp": 0.2, "G1_ki": 3.0, "G2_kp": 0.1, "G2_ki": 4.0}):
+        result = check_stability(spec, family, design, spec.stability_functions(), lambda i: {"i": i})
+        assert result.method == "multivariable nyquist" and result.undecided_count == 0
+        unstable = {e["member"]["i"] for e in result.unstable_members}
+        for m, k in enumerate(gains):
+            P = stacked([[control.tf([k], [1, 1]), control.tf([2], [1, 3])],
+                         [control.tf([-3], [1, 2]), control.tf([1], [1, 1])]])
+            G = stacked([[control.tf([design["G1_kp"], design["G1_ki"]], [1, 0]), None],
+                         [None, control.tf([design["G2_kp"], design["G2_ki"]], [1, 0])]])
+            stable = bool(np.all(control.feedback(P * G, np.eye(2)).poles().real < 0))
+            assert (m not in unstable) == stable
+            seen.add(stable)
+    assert seen == {True, False}
+
+
+@pytest.mark.slow
+def test_2x2_certified():
+    """The issue's 2 × 2 with a PI design: every spec and the characteristic polynomial are
+    proved over the whole box (the checker finds +4.085 and +7.670 dB at its worst members)."""
+    data = issue_spec(certify={"executor": "serial"})
+    design = {"G1_kp": 2.0, "G1_ki": 1.0, "G2_kp": 3.0, "G2_ki": 0.5}
+    from qftopt.certify import certify
+
+    cert = certify(qftopt.load_spec(data), design)
+    assert cert.status == "certified"
+    assert cert.stability["loops"]["characteristic"]["status"] == "certified"
+    assert 4.0 < cert.worst_margin_lower_bound_db <= 4.086

@@ -450,8 +450,9 @@ def _square(data: list, n: int, path: str) -> None:
         if not isinstance(row, list):
             raise SpecError(f"expected a row (a list of {n} entries), got {typename(row)}", f"{path}[{i}]")
         if len(row) != n:
-            raise SpecError(f"the {path} must be square (n x n): row {i + 1} has {len(row)} entries, there are {n} rows",
-                            f"{path}[{i}]")
+            entries = "entry" if len(row) == 1 else "entries"
+            raise SpecError(f"the {path} must be square (n x n): row {i + 1} has {len(row)} {entries}, there are {n} "
+                            "rows", f"{path}[{i}]")
 
 
 def _is_zero(entry: Any) -> bool:

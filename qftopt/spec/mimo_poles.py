@@ -227,7 +227,7 @@ class TreeBuilder:
         parts = [] if const == 1 else [self(const)]
         for f, k in factors:
             node = self._in_s(f, s)
-            parts.append(node if k == 1 else ex.Pow(node, k))
+            parts.append(node if int(k) == 1 else ex.Pow(node, int(k)))
         return balanced("*", parts) if parts else ex.Num(1.0)
 
     def _in_s(self, f, s):
@@ -235,6 +235,7 @@ class TreeBuilder:
         poly = sp.Poly(f, s)
         terms = []
         for (k,), c in sorted(poly.terms()):
+            k = int(k)
             power = ex.Name(ex.S) if k == 1 else ex.Pow(ex.Name(ex.S), k)
             if k == 0:
                 terms.append(self(sp.expand(c)))

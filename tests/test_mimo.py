@@ -10,7 +10,6 @@ frequencies, and the eigenvalues of the closed loop's state matrix.
 import copy
 import subprocess
 import sys
-import textwrap
 
 import control
 import numpy as np

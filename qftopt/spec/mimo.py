@@ -35,23 +35,12 @@ MAX_SIZE = 4
 ELEMENTS = {"S": 2, "T": 2, "SP": 2, "GS": 2, "L": 1, "Peq": 1, "P": 2, "G": 2, "F": 2}
 """Element name → its number of indices."""
 
-ELEMENT_MEANING = {
-    "S": "(I + PG)^-1, output disturbance to output",
-    "T": "(I + PG)^-1 PG F, reference to output",
-    "SP": "(I + PG)^-1 P, plant input disturbance to output",
-    "GS": "G (I + PG)^-1, reference to control signal",
-    "L": "loop i opened at output i, the other loops closed",
-    "Peq": "the plant G[i,i] drives, every other entry in place",
-    "P": "plant entry", "G": "controller entry", "F": "prefilter entry",
-}
-
 DETERMINANT = "det_I_PG"
 """The block holding ``det(I + PG)``."""
 
 CHARACTERISTIC = "characteristic"
 """The name of the closed-loop characteristic function among a spec's stability functions."""
 
-MIMO_KEYS = ("plant", "prefilter")
 CONTROLLER_KEYS = ("diagonal", "matrix", "precompensator")
 STATE_SPACE_KEYS = ("A", "B", "C", "D")
 
@@ -108,7 +97,7 @@ class MimoLoop:
         :mod:`qftopt.verify.mimo_stability`; the optimizer's rows use its Padé model)."""
         if self.rational:
             return {CHARACTERISTIC: ex.Bin("/", ex.Num(1.0), self.characteristic)}
-        return {f"det(I + PG)": ex.parse(f"1/{DETERMINANT}")}
+        return {"det(I + PG)": ex.parse(f"1/{DETERMINANT}")}
 
     def element(self, name: str) -> str:
         """The block of an element as written (``S[1,2]``)."""
@@ -133,7 +122,6 @@ class Plan:
     diagonal: bool
     elements: dict
     state_space: tuple | None = None
-    generated: tuple = ()
 
     def finish(self, spec) -> MimoLoop:
         """The loop's description with its characteristic polynomial (sympy, once).
@@ -278,8 +266,8 @@ def expand(data: Mapping) -> tuple:
                 value = "1" if index[0] == index[1] else "0"
             else:
                 value = m[index[0] - 1][index[1] - 1] or "0"
-            elements[key] = value if value in ("0", "1") else value
-            return elements[key]
+            elements[key] = value
+            return value
         if key not in formulas.elements:
             raise SpecError(f"{key}: loop {index[0]}'s controller entry G[{index[0]},{index[0]}] is zero, so it has "
                             "no equivalent plant", path)

@@ -55,6 +55,12 @@ larger than the closure of the stable set (a root pair ``±a`` makes ``Δ_{n−1
 does land on such points; a positive floor keeps every accepted point strictly inside."""
 
 
+MAX_ROW_DEGREE = 18
+"""A tunable-dependent factor of higher degree gets no rows (its Hurwitz determinants have
+``k·2^k`` terms: degree 22, a 2 × 2 loop with four delays in their Padé models of order 4,
+would be 44 million); the checker judges its members, and the exchange adds the unstable ones."""
+
+
 _MAPPED: dict = {}
 
 
@@ -314,9 +320,13 @@ class StabilityModel:
             for k, e in sorted(r.exps.items()):
                 (den if e < 0 else num)[k] = True
         self.factors = []   # (key, coefficient list, depends on x)
+        self.too_large = []  # tunable-dependent factors without rows: their degrees
         for k in den:
             coeffs = ev.polys[k]
             dep = bool(ca.depends_on(ca.vertcat(*coeffs), self.x))
+            if dep and len(coeffs) - 1 > MAX_ROW_DEGREE:
+                self.too_large.append(len(coeffs) - 1)
+                continue
             self.factors.append((k, coeffs, dep))
         self.fixed_zeros = [ev.polys[k] for k in num if not ca.depends_on(ca.vertcat(*ev.polys[k]), self.x)]
         self.free_zeros = [ev.polys[k] for k in num if ca.depends_on(ca.vertcat(*ev.polys[k]), self.x)]

@@ -55,10 +55,11 @@ larger than the closure of the stable set (a root pair ``±a`` makes ``Δ_{n−1
 does land on such points; a positive floor keeps every accepted point strictly inside."""
 
 
-MAX_ROW_DEGREE = 18
-"""A tunable-dependent factor of higher degree gets no rows (its Hurwitz determinants have
-``k·2^k`` terms: degree 22, a 2 × 2 loop with four delays in their Padé models of order 4,
-would be 44 million); the checker judges its members, and the exchange adds the unstable ones."""
+MAX_ROW_DEGREE = 16
+"""A tunable-dependent factor of higher degree gets no rows: its Hurwitz determinants have
+``k·2^k`` terms (degree 14, qftex15's at the published order, builds its rows in 6.3 s; degree
+18, a 2 × 2 loop with four delays in their Padé models of order 4, would take 16 times as
+many); the checker judges its members, and the exchange adds the unstable ones."""
 
 
 _MAPPED: dict = {}

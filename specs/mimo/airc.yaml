@@ -14,8 +14,11 @@ source: >
 # - each input's effectiveness e1, e2, e3 in [0.8, 1.2] (B's columns scaled), a 20 %
 #   actuator uncertainty;
 # - the pairing of the source's inputs and outputs (spoiler -> altitude, forward acceleration
-#   -> speed, elevator -> pitch), each loop k (s + z)/(s (s + p)); the low-frequency signs of
-#   P[1,1] and P[3,3] are negative, so are their gains;
+#   -> speed, elevator -> pitch); the altitude loop k (s + z)/(s + p) (the plant integrates
+#   altitude), the others k (s + z)/(s (s + p)); the low-frequency signs of P[1,1] and P[3,3]
+#   are negative, so are their gains (a random search of 200 000 static diagonal gains finds
+#   u = -diag(-0.10, 0.47, -34.3) y stable with every pole left of -0.37 1/s, so the pairing
+#   can be stabilized);
 # - specifications: robust margins |S[i,i]| <= 2 (6 dB) from 0.001 to 100 rad/s;
 #   disturbance rejection |S[i,i]| <= |2 s/(s + w_i)| below w_i (w_1 = 0.01 rad/s: P[1,1] has
 #   zeros at +0.0553 and +0.658 rad/s, which limit the altitude loop; w_2 = w_3 = 0.2 rad/s);
@@ -44,12 +47,12 @@ plant:
       [0, 0, 1, 0, 0]]
 controller:
   diagonal:
-    - {name: G1, structure: gain_zero_pole, zeros: 1, poles: 1, integrator: true, log: true,
-       k: {min: -100, max: 0}, zero: {min: 0.0001, max: 10}, pole: {min: 0.01, max: 100}}
+    - {name: G1, structure: gain_zero_pole, zeros: 1, poles: 1, log: true,
+       k: {min: -10, max: 0}, zero: {min: 0.001, max: 10}, pole: {min: 0.01, max: 100}}
     - {name: G2, structure: gain_zero_pole, zeros: 1, poles: 1, integrator: true, log: true,
-       k: {min: 0, max: 100}, zero: {min: 0.0001, max: 10}, pole: {min: 0.01, max: 100}}
+       k: {min: 0, max: 10}, zero: {min: 0.001, max: 10}, pole: {min: 0.01, max: 100}}
     - {name: G3, structure: gain_zero_pole, zeros: 1, poles: 1, integrator: true, log: true,
-       k: {min: -100, max: 0}, zero: {min: 0.0001, max: 10}, pole: {min: 0.01, max: 100}}
+       k: {min: -100, max: 0}, zero: {min: 0.001, max: 10}, pole: {min: 0.01, max: 100}}
 specs:
   - {name: margin1, kind: upper, expr: "S[1,1]", bound: 2, omega: {min: 0.001, max: 100}}
   - {name: margin2, kind: upper, expr: "S[2,2]", bound: 2, omega: {min: 0.001, max: 100}}

@@ -1,7 +1,8 @@
 """Command-line interface: a thin layer over the public API.
 
-Exit codes: 0 verified (or met at the design frequencies, design mode), 1 not verified, no design
-found or infeasible, 2 bad input or unwritable output.
+Exit codes: 0 verified (with ``--certify``: certified), 1 not verified (a design-mode answer met at
+the design frequencies only included), not certified, no design found or infeasible, 2 bad input
+or unwritable output.
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from qftopt.cli import certify as cli_certify
+from qftopt.cli.certify import certify_report, command_line_settings
 from qftopt.errors import OutputError, QftoptError, SpecError
 
 EXIT_VERIFIED, EXIT_NOT_VERIFIED, EXIT_BAD_INPUT = 0, 1, 2
@@ -52,6 +55,14 @@ def _design_from_args(spec, args) -> tuple[str, dict]:
                     "--design", file="<command line>")
 
 
+def _certifiable(spec, args) -> None:
+    """Refuse ``--certify`` at once where the certifier cannot prove (measured data)."""
+    if (getattr(args, "certify", False) or getattr(args, "strict", False)) and spec.measured:
+        from qftopt.certify.run import MEASURED_NOTE
+
+        raise SpecError(MEASURED_NOTE, "--certify", file="<command line>")
+
+
 def _cmd_check(args) -> int:
     from qftopt.verify.check import check
     from qftopt.common.output import write_json
@@ -61,19 +72,19 @@ def _cmd_check(args) -> int:
     spec = load_spec(args.spec)
     _check_output_paths(args, spec)
     name, design = _design_from_args(spec, args)
+    _certifiable(spec, args)
+    if args.certify or args.strict:
+        command_line_settings(spec, args)  # bad flags before the work
     report = check(spec, design)
     if args.certify:
-        from qftopt.certify.run import certify_report
-
         certify_report(spec, design, report, args)
     if args.json:
         data = report.to_dict()
         if spec.notes:  # ranges cut to measured data, frequencies moved: what the text's note lines say
             data["notes"] = list(spec.notes)
         write_json(args.json, data, protect=[args.spec])
-    print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))
+    print(format_report(spec, report, f"qftopt check: {args.spec}, design {name!r}"))  # with the certificate
     if report.certificate is not None:
-        print("\n".join(report.certificate.lines()))
         return EXIT_VERIFIED if report.certificate.status == "certified" else EXIT_NOT_VERIFIED
     return EXIT_VERIFIED if report.verified else EXIT_NOT_VERIFIED
 
@@ -92,16 +103,16 @@ def _cmd_solve(args) -> int:
         require_loop(spec, resolve(spec))
     progress = None if args.quiet else (lambda entry: print(format_round(spec, entry), flush=True))
     certify_settings = None
-    if args.certify:
+    _certifiable(spec, args)
+    if args.certify or args.strict:
+        if args.max_boxes is not None and args.max_boxes < 1:
+            raise SpecError(f"expected a whole number ≥ 1, got {args.max_boxes}", "--max-boxes", file="<command line>")
+        # --max-boxes is the solve's budget over every certification (certify_boxes below)
+        certify_settings = command_line_settings(spec, argparse.Namespace(**{**vars(args), "max_boxes": None}),
+                                                 seconds=False)
         if (args.mode or spec.solve.get("mode") or "dense") == "design":
             raise SpecError("--certify proves the dense range: it does not apply to --mode design", "--certify",
                             file="<command line>")
-        from qftopt.certify.run import command_line_settings
-
-        if args.max_boxes is not None and args.max_boxes < 1:
-            raise SpecError(f"expected a whole number ≥ 1, got {args.max_boxes}", "--max-boxes", file="<command line>")
-        certify_settings = command_line_settings(spec, argparse.Namespace(max_boxes=None, executor=args.executor),
-                                                 seconds=False)
     result = qftopt.solve(spec, starts=args.starts, seed=args.seed, max_seconds=args.max_seconds,
                           progress=progress, mode=args.mode,
                           reference_starts=False if args.no_reference_starts else None,
@@ -153,10 +164,16 @@ def _cmd_solve(args) -> int:
                                 simulation=out["simulation"], figures=out["figures"],
                                 simulation_images=out["simulation_images"])
             print(f"wrote {page}")
-    if args.certify:
-        return EXIT_VERIFIED if result.status == "certified" else EXIT_NOT_VERIFIED
-    met = result.verified or result.status == "met_at_design_frequencies"
-    return EXIT_VERIFIED if met else EXIT_NOT_VERIFIED
+    return solve_exit_code(result.status, bool(args.certify))
+
+
+def solve_exit_code(status: str, certify: bool = False) -> int:
+    """The exit code of ``qftopt solve`` for an answer's ``status`` (``docs/spec.md``): 0 for
+    ``verified`` and ``certified`` (with ``--certify``, ``certified`` only), 1 otherwise (a
+    design-mode answer met at the design frequencies only fails the dense range)."""
+    if certify:
+        return EXIT_VERIFIED if status == "certified" else EXIT_NOT_VERIFIED
+    return EXIT_VERIFIED if status in ("verified", "certified") else EXIT_NOT_VERIFIED
 
 
 def _check_output_paths(args, spec) -> None:
@@ -183,9 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="write the report as JSON")
     p.add_argument("--certify", action="store_true",
                    help="also prove the specs and stability over the whole box and frequency range (exit 0 only if certified)")
-    p.add_argument("--executor", metavar="WHERE", help="certification boxes: local (default), local:N, serial, dask://HOST:PORT")
-    p.add_argument("--max-boxes", type=int, default=None, help="certification budget in boxes")
-    p.add_argument("--max-seconds", type=float, default=None, help="certification budget in seconds")
+    cli_certify.add_arguments(p)
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("solve", help="find the minimum-objective design and verify it")
     p.add_argument("spec", help="the spec (YAML file)")
@@ -201,9 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--certify", action="store_true",
                    help="certify the optimum over the whole box and frequency range, re-solving on counterexamples "
                         "(exit 0 only if certified)")
-    p.add_argument("--executor", metavar="WHERE", help="certification boxes: local (default), local:N, serial, dask://HOST:PORT")
-    p.add_argument("--max-boxes", type=int, default=None,
-                   help="certification budget in boxes, over every certification of the solve (default 400000)")
+    cli_certify.add_arguments(p, per_certification=True)
     p.add_argument("--plots", metavar="DIR", help="write Nichols charts, closed-loop families and steps here")
     p.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
     p.set_defaults(func=_cmd_solve)

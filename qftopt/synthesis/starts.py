@@ -14,11 +14,13 @@ import dataclasses
 
 import numpy as np
 
+from qftopt.common.forked import Forked
 from qftopt.spec import members as mem
 from qftopt.spec.format import MEASURED_KEY
 from qftopt.synthesis import global_search as gs
 from qftopt.synthesis import nyquist_start
 from qftopt.synthesis.exchange import Exchange, canonical_order, solution_order
+from qftopt.synthesis.nlp import worst_margins
 from qftopt.synthesis.nlp_stability import maximize_degree
 
 GLOBAL_KEEP = 3
@@ -200,10 +202,15 @@ class Starts:
                          family=fam.take(idx), clock_start=ex.t0, obj_scale=ex.obj_scale)
         try:
             starts = Starts(small).stable()
-            sols = small.multistart(starts)
             # both paths of the multi-start: with rows shared between starts and without (each
-            # reaches basins the other misses: docs/global_search.md)
-            sols = sorted(sols + small.multistart(starts, share=False), key=solution_order)
+            # reaches basins the other misses: docs/global_search.md); the starts without shared
+            # rows are independent, so with ``parallel`` they run in forked workers meanwhile
+            apart = Forked(small.unshared_start, starts) if ex.options.parallel else None
+            sols = small.multistart(starts)
+            unshared = apart.results() if apart is not None else [small.unshared_start(x) for x in starts]
+            for _, iterations in unshared:
+                small.iterations += iterations
+            sols = sorted(sols + [s for found, _ in unshared for s in found], key=solution_order)
             if not any(s.feasible for s in sols):
                 # nothing feasible from the minimizations: the least violation from every start,
                 # and a minimization from each design that meets the samples
@@ -231,6 +238,7 @@ class Starts:
         sset = ex.stability_set(ex.scaling.to_x(ex.initial_design()))
         if sset.fixed_unstable:
             return [], []
-        sc = gs.screen(xs, sset.degree, lambda x: -ex.worst_margin(x), lambda x: float(ex.objective(x)))
+        sc = gs.screen(xs, sset.degree, lambda x: -ex.worst_margin(x), lambda x: float(ex.objective(x)),
+                       getattr(sset, "degrees", None), lambda xs: -worst_margins(ex.samples.sets, xs))
         self.screen = sc
         return gs.select(sc, lo, hi, ex.options.starts, max(ex.sigma, ex.degree_floor))

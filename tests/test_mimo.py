@@ -417,3 +417,42 @@ def test_2x2_certified():
     assert cert.status == "certified"
     assert cert.stability["loops"]["characteristic"]["status"] == "certified"
     assert 4.0 < cert.worst_margin_lower_bound_db <= 4.086
+
+
+# ------------------------------------------------------------------------- the views
+
+
+def test_each_loops_chart_shows_its_equivalent_loop_and_the_specs_margins_on_it():
+    """Loop i's Nichols chart draws G[i,i]·Peq[i] of the nominal member: python-control's
+    1/S[i,i] − 1 of the same closed loop (the equivalent loop, the other loop closed); the
+    margins the chart's bounds give that loop at each design frequency are the exact margins
+    of S[1,1] on the template members with the whole loop closed, and one figure per loop."""
+    from qftopt import report
+    from qftopt.views import loops
+    from qftopt.views.settings import nominal_loop
+
+    spec = qftopt.load_spec(issue_spec())
+    design = {"G1_kp": 2.0, "G1_ki": 1.0, "G2_kp": 3.0, "G2_ki": 0.5}
+    omega = np.array([0.05, 0.7, 3.0, 20.0])
+    nom = mem.nominal(spec)
+    P, G = issue_member_systems(spec, nom, 0, design)
+    S = response(closed_loop_elements(P, G)["S"], omega)
+    for i in (0, 1):
+        ours = nominal_loop(spec, design, loops.loop_settings(spec, i), omega)
+        np.testing.assert_allclose(ours, 1 / S[i, i] - 1, rtol=1e-9)
+    bounds = loops.loop_bounds(spec, design)
+    b = bounds[0]
+    on_chart = b.loop_margins(spec, design, loops.loop_settings(spec, 0))["rs1"]
+    template = b.template
+    direct = []
+    for w in b.omega:
+        worst = np.inf
+        for m in range(len(template.family)):
+            Pm, Gm = issue_member_systems(spec, template.family, m, design)
+            s11 = response(closed_loop_elements(Pm, Gm)["S"], [w])[0, 0, 0]
+            worst = min(worst, 20 * np.log10(1.6) - 20 * np.log10(abs(s11)))
+        direct.append(worst)
+    assert len(template.family) > 1 and np.isfinite(on_chart).all()
+    np.testing.assert_allclose(on_chart, direct, atol=1e-6)
+    makers = report.figure_makers(spec, {"d": {"design": design, "loop_bounds": bounds, "bounds": bounds[0]}})
+    assert {"nichols_d_loop1", "nichols_d_loop2"} <= set(makers)

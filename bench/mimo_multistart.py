@@ -3,7 +3,8 @@
 Each problem is generated here from a seed (so it was never tuned for): an n × n plant of
 first-order entries, the diagonal ones with uncertain gains and time constants, the coupling
 ones fixed; a diagonal PI controller; specifications on every loop's sensitivity (a robust
-margin ``|S[i,i]| ≤ 1.6`` and low-frequency rejection ``|S[i,i]| ≤ |2s/(s + w)|``) and every
+margin ``|S[i,i]| ≤ 1.6`` and rejection ``|S[i,i]| ≤ |2s/(s + w)|`` below ``w = 3/τ_min``,
+beyond the entry's pole, so that integral action alone does not meet it) and every
 interaction (``|T[i,j]| ≤ 0.3``, i ≠ j); objective the sum of the proportional gains.
 
 For each problem:
@@ -19,7 +20,7 @@ For each problem:
 Usage::
 
     python bench/mimo_multistart.py                 # the default problems, a Markdown table
-    python bench/mimo_multistart.py --problems 2x2:1 3x3:4 --starts 30
+    python bench/mimo_multistart.py --problems 2x2:1 3x3:4 --starts 30 --passes 40
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ def problem(n: int, seed: int) -> dict:
                    "ki": {"min": 0, "max": 100}} for i in range(n)]
     specs = []
     for i in range(n):
-        w = round(0.5 / parameters[f"t{i + 1}"]["max"], 4)
+        w = round(3.0 / parameters[f"t{i + 1}"]["min"], 4)  # beyond the entry's pole: proportional gain needed
         specs.append({"name": f"margin{i + 1}", "kind": "upper", "expr": f"S[{i + 1},{i + 1}]", "bound": 1.6,
                       "omega": {"min": 0.01, "max": 100}})
         specs.append({"name": f"rejection{i + 1}", "kind": "upper", "expr": f"S[{i + 1},{i + 1}]",
@@ -83,17 +84,19 @@ def cpu_seconds() -> float:
     return me.ru_utime + me.ru_stime + children.ru_utime + children.ru_stime
 
 
-def compare(n: int, seed: int, starts: int) -> dict:
-    """The solve's optimum and the best of ``starts`` local solves on its final samples."""
+def compare(n: int, seed: int, starts: int, passes: int) -> dict:
+    """The solve's optimum and the best of ``starts`` local solves on its final samples, every
+    local solve of at most ``passes`` constraint-generation passes (``SolveOptions.local_passes``)."""
     data = problem(n, seed)
     spec = qftopt.load_spec(data)
     t0 = cpu_seconds()
-    run = Rounds(spec, SolveOptions(reference_starts=False))
+    run = Rounds(spec, SolveOptions(reference_starts=False, local_passes=passes))
     res = run.run()
     solve_cpu = cpu_seconds() - t0
     ex = run.exchange
     out = {"problem": data["name"], "status": res.status, "solve_cpu_seconds": solve_cpu,
-           "samples": int(sum(len(ss.data) for ss in ex.samples.sets)), "starts": starts}
+           "samples": int(sum(len(ss.data) for ss in ex.samples.sets)), "starts": starts,
+           "passes": passes}
     x_star = ex.scaling.to_x(res.design)
     out["objective"] = float(ex.objective(x_star))
     out["optimum_sampled_worst_db"] = float(ex.worst_margin(x_star))
@@ -116,7 +119,7 @@ def compare(n: int, seed: int, starts: int) -> dict:
         out["best_of_starts"] = None
         return out
     out["best_of_starts"] = best[0]
-    out["gap"] = (out["objective"] - best[0]) / abs(best[0])
+    out["gap"] = (out["objective"] - best[0]) / max(abs(best[0]), 1e-12)
     report = qftopt.check(spec, ex.scaling.to_design(best[1]))
     out["best_of_starts_verified"] = bool(report.verified)
     out["best_of_starts_worst_db"] = float(report.worst_margin_db)
@@ -125,14 +128,14 @@ def compare(n: int, seed: int, starts: int) -> dict:
 
 def table(rows: list) -> str:
     """The Markdown table of docs/mimo.md."""
-    lines = ["| problem | solve (reference-free) | f* | best of 30 local starts (feasible starts; checker) | "
-             "gap (f* − f30)/f30 | CPU s: solve, starts |", "|---|---|---|---|---|---|"]
+    lines = ["| problem | passes | solve (reference-free) | f* | best of 30 local starts (feasible starts; checker) | "
+             "gap (f* − f30)/f30 | CPU s: solve, starts |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         best = "none feasible" if r["best_of_starts"] is None else (
             f"{r['best_of_starts']:.5g} ({r['feasible_starts']}/{r['starts']}; "
             f"{'verified' if r['best_of_starts_verified'] else 'not verified'}, {r['best_of_starts_worst_db']:+.3f} dB)")
         gap = f"{100 * r['gap']:+.3f} %" if "gap" in r else "—"
-        lines.append(f"| {r['problem']} | {r['status']} | {r['objective']:.5g} | {best} | {gap} | "
+        lines.append(f"| {r['problem']} | {r['passes']} | {r['status']} | {r['objective']:.5g} | {best} | {gap} | "
                      f"{r['solve_cpu_seconds']:.0f}, {r['multistart_cpu_seconds']:.0f} |")
     return "\n".join(lines)
 
@@ -141,11 +144,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--problems", nargs="*", default=list(DEFAULT_PROBLEMS), help="SIZExSIZE:SEED, e.g. 2x2:1")
     ap.add_argument("--starts", type=int, default=30)
+    ap.add_argument("--passes", type=int, default=SolveOptions().local_passes,
+                    help="constraint-generation passes of each local solve at most")
     args = ap.parse_args()
     rows = []
     for p in args.problems:
         size, seed = p.split(":")
-        rows.append(compare(int(size.split("x")[0]), int(seed), args.starts))
+        rows.append(compare(int(size.split("x")[0]), int(seed), args.starts, args.passes))
         print(json.dumps(rows[-1], default=float), file=sys.stderr, flush=True)
     print(table(rows))
     return 0

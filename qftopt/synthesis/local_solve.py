@@ -54,7 +54,7 @@ RENORMALIZATIONS = 3
 """Re-solves of one local solve because stability rows sat at ROW_FLOOR of a stale scale."""
 
 PASSES = 10
-"""Constraint-generation passes of a local solve at most."""
+"""Constraint-generation passes of a local solve at most, by default (``SolveOptions.local_passes``)."""
 
 NEW_ROWS_DB = 1e-3
 """After a pass, the candidate samples with a margin below this (dB) join the rows."""
@@ -184,7 +184,7 @@ class _ConstraintGeneration:
 
     def run(self) -> LocalSolution:
         x, info = self.x0, {}
-        for _ in range(PHASE1_PASSES if self.feasibility else PASSES):
+        for _ in range(PHASE1_PASSES if self.feasibility else self.exchange.options.local_passes):
             x, info = self._solve(x, info)
             if info["status"] == "Infeasible_Problem_Detected" and not self.least_violation:
                 # Ipopt found no feasible point of these rows from this start; more rows only

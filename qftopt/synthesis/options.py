@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from qftopt.synthesis import global_search as gs
+from qftopt.synthesis.local_solve import PASSES
 
 CERTIFY_BOXES = 400_000
 """Boxes of every certification of a certified synthesis together, by default (with the
@@ -69,6 +70,9 @@ class SolveOptions:
         half of them), the budget that decides the answer (:mod:`qftopt.synthesis.certified`);
         ``certify.max_boxes`` bounds each certification, ``certify.max_seconds`` is a safety
         limit over all of them.
+    local_passes : int
+        Constraint-generation passes of one local solve at most
+        (:mod:`qftopt.synthesis.local_solve`): each adds the samples the last solution violates.
     """
 
     starts: int = 6
@@ -88,3 +92,4 @@ class SolveOptions:
     certify: bool = False
     certify_settings: Any = None
     certify_boxes: int = CERTIFY_BOXES
+    local_passes: int = PASSES

@@ -62,6 +62,12 @@ MAX_ROW_DEGREE = 16
 many); the checker judges its members, and the exchange adds the unstable ones."""
 
 
+GAUGE_EXPONENT = 256
+"""A factor's rows are computed on coefficients rescaled by a power of two when its scaled
+leading coefficient's binary exponent times ``n − 1`` exceeds this (the largest Hurwitz
+determinant would be beyond ``2**256``, a quarter of float64's range in exponent)."""
+
+
 _MAPPED: dict = {}
 
 
@@ -590,11 +596,13 @@ class StabilitySet:
         w0 = np.where(np.isfinite(w0) & (w0 > 0), w0, 1.0)
         lead = coeffs[:, -1]
         n = coeffs.shape[1] - 1
-        # The sign, times a power of two that brings the scaled leading coefficient near 1: the
-        # rows are homogeneous in the coefficients, so this changes no row's sign and, being a
-        # power of two, no rounding; it keeps a high-degree factor's Hurwitz determinants in range.
+        # The sign, times a power of two that brings the scaled leading coefficient near 1 where
+        # the Hurwitz determinants (degree up to n − 1 in the coefficients) would leave
+        # float64's range: the rows are homogeneous in the coefficients, so this changes no
+        # row's sign; elsewhere the rows are left exactly as they were.
         size = np.abs(lead) * w0 ** n
         exponent = np.where(np.isfinite(size) & (size > 0), np.round(np.log2(np.where(size > 0, size, 1.0))), 0.0)
+        exponent = np.where(np.abs(exponent) * max(n - 1, 1) > GAUGE_EXPONENT, exponent, 0.0)
         gauge = np.ldexp(1.0, -exponent.astype(int))
         sgn = np.where(lead < 0, -1.0, 1.0) * gauge
         count = len(coeffs)

@@ -27,16 +27,13 @@ import numpy as np
 from qftopt.errors import SpecError
 from qftopt.expressions import expr as ex
 from qftopt.spec import members as mem
-from qftopt.spec.format import Spec
+from qftopt.spec.format import Spec, stability_degree
 from qftopt.synthesis import nyquist_rows
 from qftopt.synthesis.local_solve import LocalSolution, local_solve
 from qftopt.synthesis.nlp import Scaling
 from qftopt.synthesis.nlp_stability import StabilityModel, StabilitySet
 from qftopt.synthesis.options import SolveOptions
 from qftopt.synthesis.samples import Samples
-
-DEFAULT_DEGREE_FRACTION = 1e-3
-"""Default stability degree: this fraction of the lowest frequency any spec constrains."""
 
 STABILITY_CACHE = 16
 """Stability row sets kept (normalized at the last designs asked)."""
@@ -133,7 +130,7 @@ class Exchange:
         self.nyquist = nyquist_rows.NyquistModel(spec, self.scaling) if nyquist_rows.applies(spec) else None
         low = min(item.omega.min for item in spec.specs)
         self.sigma_target = (options.stability_degree if options.stability_degree is not None
-                             else DEFAULT_DEGREE_FRACTION * low)
+                             else stability_degree(spec))
         self.sigma = self.sigma_target
         self.degree_floor = 1e-6 * low
         lo, hi = self.scaling.bounds()

@@ -76,6 +76,25 @@ def certification_tolerance(spec, tolerance_db: float | None = None) -> float:
                         f"every margin ≥ −tolerance), got {tol:g} dB", path, file=spec.file)
     return tol
 
+RESPONSES_NOT_CERTIFIED = ("the certifier does not cover the {kind!r} kind yet (no enclosures of loop crossings or "
+                           "step responses): judged by the sampled checker only")
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A closed loop besides the specs' own: one only the response specs have (``L/(1 + L)``
+    of a margins spec), or a multivariable loop's characteristic function; its stability is
+    certified as a spec's closed loop is.
+
+    Attributes
+    ----------
+    expr_name : str
+    expr : Node
+    """
+
+    expr_name: str
+    expr: Any
+
 
 @dataclass
 class LoopSearch:
@@ -225,8 +244,13 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
             state.margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db,
                                                             floor=state.floor_db)
     seen: dict = {}
-    for name, node in spec.stability_functions().items():  # the specs' expressions, or a loop's χ
-        item = StabilityFunction(name, node)
+    if spec.mimo is not None:  # a multivariable loop: its characteristic function χ
+        stability_items = [ClosedLoop(k, v) for k, v in spec.stability_functions().items()]
+    else:
+        names = {it.expr_name for it in spec.specs}
+        loops = [ClosedLoop(k, v) for k, v in spec.response_loops().items() if k not in names]
+        stability_items = list(spec.specs) + loops
+    for item in stability_items:
         for scen in scopes:
             label = f"{item.expr_name} [{scen}]" if scen else item.expr_name
             if spec.measured_in(item.expr):
@@ -339,6 +363,9 @@ def _answer(spec, state: CertifierState, boxes: int, seconds: float, executor_na
             entry.left = m.left()
             fractions.append(entry.left.volume_fraction)
         specs[item.name] = entry
+    for item in spec.responses:  # no enclosures of crossings or step responses yet: never certified
+        specs[item.name] = SpecCertificate(Status.UNDECIDED, None, None, 0,
+                                           reason=RESPONSES_NOT_CERTIFIED.format(kind=item.kind))
     loops, stab_cx = {}, []
     for label, ls in state.loops.items():
         s = ls.search
@@ -370,20 +397,6 @@ def _answer(spec, state: CertifierState, boxes: int, seconds: float, executor_na
                        specs=specs, stability=stability, counterexample=cx, boxes=int(boxes), seconds=float(seconds),
                        undecided_fraction=float(max(fractions)), tolerance_db=float(state.tolerance_db),
                        executor=executor_name, notes=list(state.notes), strict=state.strict)
-
-
-@dataclass(frozen=True)
-class StabilityFunction:
-    """A closed-loop function whose poles the certifier proves stable (:meth:`Spec.stability_functions`).
-
-    Attributes
-    ----------
-    expr_name : str
-    expr : Node
-    """
-
-    expr_name: str
-    expr: Any
 
 
 def _member(spec, scen: str, theta) -> tuple:

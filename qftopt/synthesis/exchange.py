@@ -26,6 +26,7 @@ import numpy as np
 
 from qftopt.errors import SpecError
 from qftopt.expressions import expr as ex
+from qftopt.kinds import kind_of
 from qftopt.spec import members as mem
 from qftopt.spec.format import Spec, stability_degree
 from qftopt.synthesis import nyquist_rows
@@ -122,13 +123,14 @@ class Exchange:
                 omegas.append(item.omega.grid(options.coarse_points_per_decade))
             frozen.append(listed and options.mode == "design")
         self.samples = Samples(spec, self.scaling, family if family is not None else mem.design_members(spec),
-                               omegas, frozen)
+                               omegas, frozen, self.scaling.to_x(self.initial_design()),
+                               options.coarse_points_per_decade or 10)
         self.iterations = 0
         self.last_size: dict = {}
         self.last_status = ""
         self.stability_model = StabilityModel(spec, self.scaling)
         self.nyquist = nyquist_rows.NyquistModel(spec, self.scaling) if nyquist_rows.applies(spec) else None
-        low = min(item.omega.min for item in spec.specs)
+        low = self.samples.lowest_frequency()
         self.sigma_target = (options.stability_degree if options.stability_degree is not None
                              else stability_degree(spec))
         self.sigma = self.sigma_target
@@ -202,7 +204,8 @@ class Exchange:
         if sol.size:
             self.last_size = sol.size
 
-    def multistart(self, starts: list, least_violation: bool = False, share: bool = True) -> list:
+    def multistart(self, starts: list, least_violation: bool = False, share: bool = True,
+                   rows: list | None = None) -> list:
         """Local solutions from every start, best first (feasible before infeasible).
 
         Ties keep the order of ``starts``; pass them through :func:`canonical_order` for an
@@ -210,13 +213,17 @@ class Exchange:
         the earlier ones (fewer re-solves; a different path). Sharing them saves re-solves when
         minimizing; in the least-violation problem it only grows the NLP (measured on the Table
         I box: 18.6 s with sharing, 11.7 s without, same least violation), so it never shares.
+        ``rows`` (with ``share``): the shared rows to begin with, per spec, updated in place (a
+        chain that goes on from an earlier multi-start); default none.
 
         Returns
         -------
         list of LocalSolution
         """
         out = []
-        shared = [np.zeros(0, dtype=int) for _ in self.samples.sets] if share else None
+        shared = None
+        if share:
+            shared = rows if rows is not None else [np.zeros(0, dtype=int) for _ in self.samples.sets]
         for x0 in starts:
             if self.time_left() <= 0:
                 break
@@ -230,7 +237,7 @@ class Exchange:
 
     def unshared_start(self, x0: np.ndarray) -> tuple[list, int]:
         """``multistart([x0], share=False)`` and its Ipopt iterations, which it leaves uncounted
-        here (a task of :class:`~qftopt.common.forked.Forked`; the caller adds them)."""
+        here (a task of :class:`~qftopt.common.workers.Forked`; the caller adds them)."""
         before = self.iterations
         out = self.multistart([x0], share=False)
         iterations, self.iterations = self.iterations - before, before
@@ -263,6 +270,12 @@ class Exchange:
                     for m in (cp.member, cp.member_low):
                         if m is not None:
                             members.append(self.member_family(m))
+        for j, res in enumerate(report.responses):
+            for cp in res.critical:
+                k = self.samples.channel(j, cp.channel)
+                if k is not None and cp.scaled_margin < threshold_db:
+                    freqs.setdefault(k, []).extend(kind_of(self.spec.responses[j]).exchange_points(cp.channel, cp.point))
+                    members.append(self.member_family(cp.member))
         for bad in report.stability.unstable_members:
             members.append(self.member_family(bad["member"]))
         fam = mem.concat(members) if members else None

@@ -4,6 +4,7 @@ tolerances, and the box queue its searches share (qftopt/certify/search.py)."""
 
 import copy
 import json
+import math
 import os
 import subprocess
 import sys
@@ -71,7 +72,7 @@ def test_the_json_keeps_the_strings_and_keys_of_the_report():
     """A tiny budget leaves SMALL's guess undecided: every part in the JSON as plain data, and
     each part read by its JSON keys as by its attributes."""
     spec = load_spec(copy.deepcopy(SMALL))
-    cert = certify(spec, spec.reference_designs["guess"], CertifySettings(max_boxes=50, executor="serial"))
+    cert = certify(spec, spec.reference_designs["guess"], CertifySettings(max_seconds=math.inf, max_boxes=50, executor="serial"))
     d = json.loads(json.dumps(cert.to_dict()))
     assert d["status"] == str(cert.status) and d["status"] in ("certified", "counterexample", "undecided")
     for name, s in cert.specs.items():
@@ -89,7 +90,7 @@ def test_a_tolerance_above_a_tenth_of_a_db_is_refused_for_certification(tmp_path
     data["check"] = dict(data["check"], tolerance_db=0.5)
     spec = load_spec(data)
     with pytest.raises(SpecError) as err:
-        certify(spec, spec.reference_designs["guess"], CertifySettings(executor="serial"))
+        certify(spec, spec.reference_designs["guess"], CertifySettings(max_seconds=math.inf, executor="serial"))
     assert err.value.path == "check.tolerance_db" and "0.5 dB" in err.value.message
     with pytest.raises(SpecError):  # before the solve
         qftopt.solve(spec, certify=True)
@@ -122,9 +123,9 @@ def test_strict_refutes_a_margin_below_zero_within_the_tolerance():
     spec = load_spec(copy.deepcopy(SMALL))
     sampled = qftopt.check(spec, NEAR_MISS)
     assert -0.01 <= sampled.worst_margin_db < 0
-    serial = CertifySettings(executor="serial")
+    serial = CertifySettings(max_seconds=math.inf, executor="serial")
     assert certify(spec, NEAR_MISS, serial).status is Status.CERTIFIED
-    strict = certify(spec, NEAR_MISS, CertifySettings(executor="serial", strict=True))
+    strict = certify(spec, NEAR_MISS, CertifySettings(max_seconds=math.inf, executor="serial", strict=True))
     assert strict.status is Status.COUNTEREXAMPLE and strict.floor_db == 0
     cx = strict.counterexample
     assert cx.spec == "sensitivity" and -0.01 <= cx.margin_db < 0

@@ -3,6 +3,7 @@ answers, a counterexample inside a narrow pocket, an honest undecided answer, an
 answer on a dask cluster as in this process."""
 
 import dataclasses
+import math
 import pathlib
 
 import numpy as np
@@ -178,7 +179,7 @@ def test_a_counterexample_inside_a_narrow_pocket_confirmed_by_exact_poles():
     header); the counterexample lies inside it and its exact closed-loop poles (numpy roots of
     the characteristic polynomial) have a positive real part."""
     spec = load_spec(SPECS / "flexible_pocket.yaml")
-    cert = certify(spec, spec.reference_designs["small_gain"], CertifySettings(max_boxes=60_000, executor="serial"))
+    cert = certify(spec, spec.reference_designs["small_gain"], CertifySettings(max_seconds=math.inf, max_boxes=60_000, executor="serial"))
     assert cert.status == "counterexample"
     # the run ends at the confirmed unstable member, before its budget (36 499 boxes when measured)
     assert cert.boxes < 60_000 and any("first confirmed unstable member" in n for n in cert.notes)
@@ -195,7 +196,7 @@ def test_a_counterexample_inside_a_narrow_pocket_confirmed_by_exact_poles():
 @pytest.mark.slow
 def test_a_tiny_budget_gives_an_undecided_answer_with_what_is_left():
     spec = load_spec(SPECS / "paper.yaml")
-    cert = certify(spec, spec.reference_designs["hand"], CertifySettings(max_boxes=300, executor="serial"))
+    cert = certify(spec, spec.reference_designs["hand"], CertifySettings(max_seconds=math.inf, max_boxes=300, executor="serial"))
     assert cert.status == "undecided"
     undecided = [s for s in cert.specs.values() if s["status"] == "undecided"]
     assert undecided and all(s["left"]["boxes"] > 0 and 0 < s["left"]["volume_fraction"] <= 1 for s in undecided)
@@ -211,7 +212,7 @@ def test_dask_cluster_gives_the_same_answer_as_this_process():
     # spread and a stability search, with a budget that ends it undecided (it needs 984 boxes)
     spec = load_spec(_spread_servo())
     design = {"Kp": 8.0, "Ki": 6.0}
-    settings = CertifySettings(max_boxes=200, executor="serial")
+    settings = CertifySettings(max_seconds=math.inf, max_boxes=200, executor="serial")
     local = certify(spec, design, settings)
     assert local.boxes >= 200 and local.status == "undecided"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
@@ -228,7 +229,7 @@ def test_dask_cluster_gives_the_same_answer_as_this_process():
 def test_the_paper_hand_design_is_certified_near_its_sampled_margin():
     """docs/certification.md: the sampled worst margin is +0.062 dB (qftopt check)."""
     spec = load_spec(SPECS / "paper.yaml")
-    cert = certify(spec, spec.reference_designs["hand"], CertifySettings(executor="serial"))
+    cert = certify(spec, spec.reference_designs["hand"], CertifySettings(max_seconds=math.inf, executor="serial"))
     assert cert.status == "certified"
     assert 0.062 - 0.05 <= cert.worst_margin_lower_bound_db <= 0.062
 
@@ -388,7 +389,7 @@ def test_the_fopdt_delay_optimum_is_certified_robustly_stable():
     spec = load_spec(SPECS / "literature" / "fopdt-delay.yaml")
     design = {"C_k": 0.08120872459375893, "C_z1": 1.9781728310382594, "C_z2": 26.762659953854573,
               "C_p1": 0.010000002760902028}
-    cert = certify(spec, design, CertifySettings(max_boxes=500, executor="serial"))
+    cert = certify(spec, design, CertifySettings(max_seconds=math.inf, max_boxes=500, executor="serial"))
     assert cert.stability["status"] == "certified"
     assert all(v["status"] == "certified" for v in cert.stability["loops"].values())
 

@@ -2,6 +2,7 @@
 offered only where it can prove, and refused at once on measured data."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -72,7 +73,7 @@ def test_the_certificate_says_why_its_worst_evaluated_differs_from_the_checkers(
 
 def test_an_undecided_certificate_leaves_the_sampled_verdict_and_offers_nothing():
     r = qftopt.check(HIDDEN, {"Kc": 1.0}, certify=True,
-                     certify_settings=CertifySettings(executor="serial", max_boxes=1))
+                     certify_settings=CertifySettings(max_seconds=math.inf, executor="serial", max_boxes=1))
     assert r.certificate.status == "undecided"
     last = format_report(qftopt.load_spec(HIDDEN), r).splitlines()[-1]
     assert last == (f"  verdict: VERIFIED on {r.members_checked} sampled members (dense range + closed-loop "
@@ -117,7 +118,7 @@ def test_certify_on_measured_data_is_refused_at_once(command):
 
 def test_the_certifier_answers_measured_data_at_once_with_nothing_to_resume():
     spec = qftopt.load_spec(MEASURED)
-    cert = certify(spec, spec.reference_designs["chen_ballance"], CertifySettings(executor="serial"))
+    cert = certify(spec, spec.reference_designs["chen_ballance"], CertifySettings(max_seconds=math.inf, executor="serial"))
     assert cert.status == "undecided" and cert.boxes == 0 and cert.state is None
     assert "measured data: certification covers rational and delayed models only" in cert.notes
 

@@ -20,8 +20,8 @@ from qftopt.expressions.zpk import NegativeDelay, NotRational, ZpkOps, s_variabl
 
 MAX_CHUNK_ELEMENTS = 16_384
 """Members × frequencies per chunk of :func:`frequency_response` (at least 8 members): the
-complex temporaries (256 kB) stay in the CPU cache, about 2× faster on the paper's family
-than chunks of 500 000 (measured 268 ms vs 564 ms for 4033 members × 801 points)."""
+complex temporaries (256 kB) stay in the CPU cache (docs/benchmarks.md, "Figures behind the
+constants")."""
 
 
 def _leaf_factory(spec: Spec, values: Mapping, design: Mapping, s_value, ops, cache: dict,

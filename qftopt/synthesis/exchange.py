@@ -211,8 +211,8 @@ class Exchange:
         Ties keep the order of ``starts``; pass them through :func:`canonical_order` for an
         order-independent result. ``share``: each minimization begins with the rows that bound
         the earlier ones (fewer re-solves; a different path). Sharing them saves re-solves when
-        minimizing; in the least-violation problem it only grows the NLP (measured on the Table
-        I box: 18.6 s with sharing, 11.7 s without, same least violation), so it never shares.
+        minimizing; in the least-violation problem it only grows the NLP (docs/benchmarks.md,
+        "Figures behind the constants"), so it never shares.
         ``rows`` (with ``share``): the shared rows to begin with, per spec, updated in place (a
         chain that goes on from an earlier multi-start); default none.
 

@@ -44,8 +44,8 @@ scale: 1 for a polynomial with every root on the negative real axis) is below th
 
 STABILITY_MEMBERS = 8
 """... and it is among the STABILITY_MEMBERS least stable of its characteristic factor; others
-enter when a solve leaves them unstable (measured on the Table I box, 2049 members: every
-member below STABILITY_NEAR made NLPs of 21 000 rows and the solve 156 s)."""
+enter when a solve leaves them unstable (every member below STABILITY_NEAR makes NLPs far
+larger on big families: docs/benchmarks.md, "Figures behind the constants")."""
 
 STABILITY_VIOLATION = 0.5 * ROW_FLOOR
 """A normalized stability row below STABILITY_VIOLATION is violated (the NLP asks ≥ ROW_FLOOR)."""
@@ -64,8 +64,8 @@ PHASE1_DB = 0.1
 
 PHASE1_PASSES, PHASE1_ITERATIONS = 4, 100
 """Constraint-generation passes and Ipopt iterations per pass of a start's feasibility solve:
-a start that needs more is not worth the time (measured on fopdt without reference designs:
-unbounded, 6 screened starts took 11.6 s, three of them ending infeasible after 1.2–6.4 s)."""
+a start that needs more is not worth the time (docs/benchmarks.md, "Figures behind the
+constants")."""
 
 WARM_VIOLATION_DB = 0.3
 """A re-solve starts warm from the last solution only when it violates the samples by less
@@ -143,11 +143,9 @@ def local_solve(exchange, x0: np.ndarray, least_violation: bool = False, shared:
         From a start that violates the samples, a first solve reduces the largest violation
         until every sample is met by :data:`PHASE1_DB`, and the minimization starts there;
         when no such design is found, the start has failed. Ipopt, minimizing from far
-        outside the feasible set, can drive the objective to its bound and end infeasible
-        (measured on acc90-toolbox without reference designs: 12 of 17 screened starts); as
-        the first step of every start the feasibility solve leaves good basins instead (fopdt
-        in design mode found no design, dcm-ka-w5 dense 59 841 for 594.198;
-        docs/global_search.md). So it is the retry of a start whose minimization ended
+        outside the feasible set, can drive the objective to its bound and end infeasible;
+        as the first step of every start the feasibility solve leaves good basins instead
+        (docs/global_search.md). So it is the retry of a start whose minimization ended
         infeasible.
 
     Returns

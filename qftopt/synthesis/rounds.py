@@ -57,10 +57,8 @@ CRITICAL_DB = 0.02
 PROOF_WORK = 1_600_000
 """The infeasibility proof's budget: sample enclosures (one sample's margin over one box of
 tunables) times the free tunables (an enclosure carries a gradient per tunable, and costs about
-that much: 153 000 and 157 000 of these units per CPU second on specs/paper_pi_only.yaml, 2
-tunables, and specs/paper_table_box.yaml, 4 tunables; the proof alone at the least-violation
-design, a loaded machine). On paper_pi_only it is the first 2589 boxes (785 134 enclosures),
-what the former budget of 10 s allowed on an idle machine (docs/global_search.md)."""
+that much: docs/benchmarks.md, "Figures behind the constants"). On paper_pi_only it is the
+first 2589 boxes (785 134 enclosures; docs/global_search.md)."""
 
 PROOF_SECONDS = 120.0
 """A safety limit of the infeasibility proof (s): reported when it ends the proof before its budget."""

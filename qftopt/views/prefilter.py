@@ -246,8 +246,8 @@ def verify_absolute_tracking(spec: Spec, design: dict, f: Prefilter, settings: V
     """The checker's verdict on absolute tracking with prefilter ``f`` (a CheckReport).
 
     Without loop margins: ``F`` is outside the loop, so they are the design's own (its check
-    reports them); recomputing them took 0.45 s of this check's 0.82 s of CPU time on the
-    paper (wall time 0.51 s → 0.37 s without).
+    reports them), and recomputing them would cost about half of this check
+    (docs/benchmarks.md, "Figures behind the constants").
     """
     from qftopt.verify.check import check
 

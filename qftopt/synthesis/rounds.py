@@ -553,7 +553,7 @@ class Rounds:
         design = ex.scaling.to_design(x)
         report = self.report
         if (report is None or report.design != design or not self._is_verdict(report)
-                or (spec.check.loop_margins and getattr(spec, "loop_text", None) and report.margins is None)):
+                or (spec.check.loop_margins and spec.loop_text and report.margins is None)):
             # the reported verdict: the spec's own checker settings, on members the exchange never used
             report = self.checker(spec, design, self._verdict_settings())
             self.verdicts.append(report)

@@ -22,7 +22,8 @@ class SolveOptions:
     starts : int
         Starts chosen by the global phase, besides the reference designs and initial values.
     screen_points : int
-        Points of the box the global phase scores (a scrambled Sobol' sequence).
+        Points of the box the global phase scores first (a scrambled Sobol' sequence); its
+        wider screen, when it goes on, has :func:`qftopt.synthesis.basins.screen_points`.
     seed : int
     max_rounds : int
         Exchange rounds.
@@ -42,8 +43,11 @@ class SolveOptions:
         Called with a dict per round.
     parallel : bool
         Judge the reference designs in a second process while optimizing, and run the global
-        phase's starts without shared rows in forked workers (one per core) while this process
-        runs those with shared rows; the answer is the same either way.
+        phase's starts without shared rows in forked workers while this process runs those with
+        shared rows (:class:`qftopt.common.workers.Forked`).
+    workers : int or None
+        With ``parallel``: processes for those local solves, this one included (default: one
+        per core). The answer is the same for any number.
     mode : str
         ``"dense"`` (default): design frequencies are only the first samples, exchange rounds
         add the checker's worst dense points, the answer is the verified optimum (dense range
@@ -82,6 +86,7 @@ class SolveOptions:
     ipopt: dict = field(default_factory=dict)
     progress: Callable | None = None
     parallel: bool = True
+    workers: int | None = None
     mode: str = "dense"
     stability_degree: float | None = None
     reference_starts: bool = True

@@ -84,8 +84,9 @@ RESPONSES_NOT_CERTIFIED = ("the certifier does not cover the {kind!r} kind yet (
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """A closed loop only the response specs have (``L/(1 + L)`` of a margins spec): its
-    stability is certified as a spec's closed loop is.
+    """A closed loop besides the specs' own: one only the response specs have (``L/(1 + L)``
+    of a margins spec), or a multivariable loop's characteristic function; its stability is
+    certified as a spec's closed loop is.
 
     Attributes
     ----------
@@ -250,9 +251,13 @@ def certify(spec: Any, design: Mapping[str, Any], settings: CertifySettings | No
             state.margin_searches[item.name] = MarginSearch(item.name, targets, gap=settings.gap_db,
                                                             floor=state.floor_db)
     seen: dict = {}
-    names = {it.expr_name for it in spec.specs}
-    loops = [ClosedLoop(k, v) for k, v in spec.response_loops().items() if k not in names]
-    for item in list(spec.specs) + loops:
+    if spec.mimo is not None:  # a multivariable loop: its characteristic function χ
+        stability_items = [ClosedLoop(k, v) for k, v in spec.stability_functions().items()]
+    else:
+        names = {it.expr_name for it in spec.specs}
+        loops = [ClosedLoop(k, v) for k, v in spec.response_loops().items() if k not in names]
+        stability_items = list(spec.specs) + loops
+    for item in stability_items:
         for scen in scopes:
             label = f"{item.expr_name} [{scen}]" if scen else item.expr_name
             if spec.measured_in(item.expr):

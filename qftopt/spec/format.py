@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from qftopt.expressions import expr as ex
+from qftopt.spec import mimo
 from qftopt.spec import sampled
 from qftopt.spec import structures as st
 from qftopt.kinds import KINDS, RESPONSE_KINDS, is_response
@@ -29,7 +30,7 @@ from qftopt.errors import SpecError
 TOP_KEYS = (
     "name", "description", "source", "parameters", "scenarios", "nominal_scenario", "sampling",
     "blocks", "tunables", "specs", "objective", "reference_designs", "check", "solve",
-    "views", "simulation", "controller", "loop", "certify",
+    "views", "simulation", "controller", "loop", "certify", "plant", "prefilter",
 ) + sampled.KEYS
 REQUIRED_TOP = ("blocks", "tunables", "specs", "objective")  # a plant of numbers only needs no parameters
 
@@ -450,6 +451,8 @@ class Spec:
         Tied (``tie: G1_kp``) or derived (``expr: 2*G1_ki``) tunable → its expression text. Each
         is also a block of that expression, so every stage evaluates it from the tunables; no
         optimizer variable, no entry of a design.
+    mimo : MimoLoop or None
+        The square multivariable loop of a spec with ``plant:`` (:mod:`qftopt.spec.mimo`).
     """
 
     name: str
@@ -480,6 +483,7 @@ class Spec:
     sampled: Any = None
     derived_tunables: dict = field(default_factory=dict)
     responses: list = field(default_factory=list)
+    mimo: Any = None
 
     def __repr__(self) -> str:
         from qftopt.common.notebook import spec_repr
@@ -531,6 +535,16 @@ class Spec:
         for item in self.responses:
             text = kind_of(item).closed_loop(item.expr_name)
             out.setdefault(text, ex.parse(text, f"{item.origin.path}.expr"))
+        return out
+
+    def stability_functions(self) -> dict:
+        """Name → expression whose poles decide closed-loop stability: every spec expression and
+        the response specs' closed loops (:meth:`response_loops`), or for a multivariable loop
+        its characteristic function (:meth:`MimoLoop.stability_functions`)."""
+        if self.mimo is not None:
+            return self.mimo.stability_functions()
+        out = {item.expr_name: item.expr for item in self.specs}
+        out.update({k: v for k, v in self.response_loops().items() if k not in out})
         return out
 
     @property
@@ -714,6 +728,9 @@ def _check_unicode(data: Any, path: str) -> None:
 def _build(data: Mapping, file: str) -> Spec:
     _check_unicode(data, "")
     data = _convert_interop(data)
+    mimo_plan = None
+    if mimo.is_mimo(data):  # a matrix plant: its entries and elements become blocks (qftopt/spec/mimo.py)
+        data, mimo_plan = mimo.expand(data)
     required = REQUIRED_TOP if "controller" not in data else tuple(k for k in REQUIRED_TOP if k not in ("blocks", "tunables"))
     has_measured = isinstance(data.get("blocks"), Mapping) and any(isinstance(v, Mapping) for v in data["blocks"].values())
     if has_measured:  # a wholly measured family needs no parameters
@@ -807,6 +824,8 @@ def _build(data: Mapping, file: str) -> Spec:
     from qftopt.spec.proper import check_proper
     from qftopt.spec.views import view_settings
 
+    if mimo_plan is not None:
+        spec.mimo = mimo_plan.finish(spec)
     check_proper(spec)
     spec.views = view_settings(spec)
     sampled.check_measured(spec, bool(discrete))

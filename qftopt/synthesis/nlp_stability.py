@@ -56,6 +56,19 @@ larger than the closure of the stable set (a root pair ``±a`` makes ``Δ_{n−1
 does land on such points; a positive floor keeps every accepted point strictly inside."""
 
 
+MAX_ROW_DEGREE = 16
+"""A tunable-dependent factor of higher degree gets no rows: its Hurwitz determinants have
+``k·2^k`` terms (degree 14, qftex15's at the published order, builds its rows in 6.3 s; degree
+18, a 2 × 2 loop with four delays in their Padé models of order 4, would take 16 times as
+many); the checker judges its members, and the exchange adds the unstable ones."""
+
+
+GAUGE_EXPONENT = 256
+"""A factor's rows are computed on coefficients rescaled by a power of two when its scaled
+leading coefficient's binary exponent times ``n − 1`` exceeds this (the largest Hurwitz
+determinant would be beyond ``2**256``, a quarter of float64's range in exponent)."""
+
+
 _MAPPED: dict = {}
 
 
@@ -306,8 +319,7 @@ class StabilityModel:
         self.spec, self.scaling = spec, scaling
         self.x = ca.SX.sym("x", len(scaling.names))
         # a measured block has no rational model: no stability rows (the checker's Nyquist count judges)
-        exprs = {} if spec.measured else {item.expr_name: item.expr for item in spec.specs}
-        exprs.update({k: v for k, v in spec.response_loops().items() if k not in exprs and not spec.measured})
+        exprs = {} if spec.measured else spec.stability_functions()
         self.held = None
         if spec.sampled is not None and not spec.measured:  # rows in w: |z| < 1 is Re w < 0
             exprs = sampled_rows.closed_loops(spec)
@@ -329,9 +341,13 @@ class StabilityModel:
             for k, e in sorted(r.exps.items()):
                 (den if e < 0 else num)[k] = True
         self.factors = []   # (key, coefficient list, depends on x)
+        self.too_large = []  # tunable-dependent factors without rows: their degrees
         for k in den:
             coeffs = ev.polys[k]
             dep = bool(ca.depends_on(ca.vertcat(*coeffs), self.x))
+            if dep and len(coeffs) - 1 > MAX_ROW_DEGREE:
+                self.too_large.append(len(coeffs) - 1)
+                continue
             self.factors.append((k, coeffs, dep))
         self.fixed_zeros = [ev.polys[k] for k in num if not ca.depends_on(ca.vertcat(*ev.polys[k]), self.x)]
         self.free_zeros = [ev.polys[k] for k in num if ca.depends_on(ca.vertcat(*ev.polys[k]), self.x)]
@@ -586,12 +602,20 @@ class StabilitySet:
         w0 = np.exp(np.nanmean(logm, axis=1)) if logm.shape[1] else np.ones(len(coeffs))
         w0 = np.where(np.isfinite(w0) & (w0 > 0), w0, 1.0)
         lead = coeffs[:, -1]
-        sgn = np.where(lead < 0, -1.0, 1.0)
         n = coeffs.shape[1] - 1
+        # The sign, times a power of two that brings the scaled leading coefficient near 1 where
+        # the Hurwitz determinants (degree up to n − 1 in the coefficients) would leave
+        # float64's range: the rows are homogeneous in the coefficients, so this changes no
+        # row's sign; elsewhere the rows are left exactly as they were.
+        size = np.abs(lead) * w0 ** n
+        exponent = np.where(np.isfinite(size) & (size > 0), np.round(np.log2(np.where(size > 0, size, 1.0))), 0.0)
+        exponent = np.where(np.abs(exponent) * max(n - 1, 1) > GAUGE_EXPONENT, exponent, 0.0)
+        gauge = np.ldexp(1.0, -exponent.astype(int))
+        sgn = np.where(lead < 0, -1.0, 1.0) * gauge
         count = len(coeffs)
         r = np.where(np.isfinite(mags), mags, w0[:, None]) / w0[:, None]
         r = np.maximum(r, FLOOR)
-        ref = _poly(-r.astype(complex))[:, ::-1].real * (np.abs(lead) * w0 ** n)[:, None]  # ascending, scaled s
+        ref = _poly(-r.astype(complex))[:, ::-1].real * (size * gauge)[:, None]  # ascending, scaled s
         raw = mapped(pat.raw, count)
         reference = np.asarray(raw(ref.T, np.zeros((1, count)))).T.reshape(count, pat.n_rows)
         reference = np.where(np.abs(reference) > 0, np.abs(reference), 1.0)

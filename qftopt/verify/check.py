@@ -491,14 +491,16 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
                 extra = mem.concat(found)
                 dense.add(extra, offset=len(family))
                 family = mem.concat([family, extra])
-        closed_loops = {item.expr_name: item.expr for item in spec.specs}
-        closed_loops.update({k: v for k, v in spec.response_loops().items() if k not in closed_loops})
+        closed_loops = spec.stability_functions()
+        own_forms = spec.mimo is not None  # a loop's characteristic function, not the specs' expressions
         if spec.sampled is not None:  # the closed-loop poles of a sampled loop are those of its w-plane forms
             closed_loops = {name: spec.sampled.characteristic[name] for name in closed_loops}
         instability = InstabilitySearch(reason="off (check.instability_search)")
         if getattr(settings, "instability_search", True):
             forms = {name: (None if None in parts else zpk_concat(parts)) for name, parts in dense.tfs.items()}
             forms.update(_response_forms(spec, family, design, closed_loops, forms))
+            if own_forms:
+                forms = {k: forms[k] for k in closed_loops}
             if spec.sampled is not None:
                 forms = sampled_checks.forms(spec, family, design)
             instability = search_instability(spec, family, design, closed_loops, forms, seed=settings.seed)
@@ -525,7 +527,8 @@ def _check(spec, design, settings, extra_members) -> CheckReport:
         if spec.sampled is not None:
             stability = sampled_checks.check_stability(spec, family, design, describe)
         else:
-            stability = check_stability(spec, family, design, closed_loops, describe, tfs)
+            stability = check_stability(spec, family, design, closed_loops, describe,
+                                        {k: tfs[k] for k in closed_loops} if own_forms else tfs)
         responses = judge_responses(spec, design, family, describe, settings)
         verified = (all(r.met for r in results) and all(r.met for r in responses) and stability.stable
                     and stability.nyquist_agrees)

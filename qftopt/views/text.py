@@ -99,7 +99,9 @@ def format_report(spec: Spec, report: CheckReport, title: str = "") -> str:
     method = st.method
     decided = {"poles": "exact closed-loop poles", "nyquist": "the Nyquist criterion on loop.L (a delayed or measured loop)",
                "poles and nyquist": "exact poles, and the Nyquist criterion on loop.L for the delayed loops",
-               "discrete poles (|z| < 1)": "the exact discrete closed-loop poles (|z| < 1)"}.get(method, method)
+               "discrete poles (|z| < 1)": "the exact discrete closed-loop poles (|z| < 1)",
+               "multivariable nyquist": "the multivariable Nyquist criterion on det(I + PG) (a delayed or measured "
+                                        "plant)"}[method]
     if st.stable:
         largest = (f"largest closed-loop pole real part {st.max_real_pole:.4g} 1/s"
                    if np.isfinite(st.max_real_pole) else "no finite pole list")

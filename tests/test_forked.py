@@ -74,6 +74,7 @@ def test_fork_map_with_one_worker_runs_here_and_forked_with_one_runs_beside():
     assert Forked(lambda x: os.getpid(), [1, 2], workers=1).results()[0] != os.getpid()
 
 
+@pytest.mark.slow
 def test_the_global_phase_is_the_same_in_forked_workers_and_here():
     # 5 x 5 grid of the servo's (K, tau) box: 25 design members, more than the global phase's 16
     spec = dict(SMALL, sampling={"vertices": True, "grid": {"K": 5, "tau": 5}})

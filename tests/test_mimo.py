@@ -22,9 +22,9 @@ from qftopt.evaluate.response import frequency_response, transfer_functions
 from qftopt.expressions import expr as ex
 from qftopt.spec import members as mem
 
-# The form of the issue that introduced the section, as written (its `prefilter: ...` line is a
-# placeholder and is left out), with the parameters it names.
-ISSUE_FORM = """
+# The multivariable form of docs/spec.md as written (its `prefilter: ...` line is a placeholder
+# and is left out), with the parameters it names.
+DOCUMENTED_FORM = """
 plant:                       # n x n (n <= 4), each entry an expression in s and parameters,
   - [k1/(s + a), c12/(s + b)]   # a measured block or a python-control object
   - [c21/(s + a), k2/(s + b)]
@@ -38,13 +38,13 @@ specs:
 objective: G1_kp + G2_kp
 """
 
-ISSUE_PARAMETERS = {"k1": {"min": 1, "max": 2}, "k2": {"min": 1, "max": 2}, "a": {"min": 1, "max": 2},
+DOCUMENTED_PARAMETERS = {"k1": {"min": 1, "max": 2}, "k2": {"min": 1, "max": 2}, "a": {"min": 1, "max": 2},
                     "b": {"min": 2, "max": 3}, "c12": 0.3, "c21": 0.2}
 
 
-def issue_spec(**changes):
-    data = yaml.safe_load(ISSUE_FORM)
-    data["parameters"] = copy.deepcopy(ISSUE_PARAMETERS)
+def documented_spec(**changes):
+    data = yaml.safe_load(DOCUMENTED_FORM)
+    data["parameters"] = copy.deepcopy(DOCUMENTED_PARAMETERS)
     data.update(changes)
     return data
 
@@ -98,8 +98,8 @@ def qftopt_elements(spec, family, design, omega, names) -> dict:
 # ------------------------------------------------------------------------- the spec form
 
 
-def test_the_issue_form_loads_with_elements_as_blocks():
-    spec = qftopt.load_spec(issue_spec())
+def test_the_documented_form_loads_with_elements_as_blocks():
+    spec = qftopt.load_spec(documented_spec())
     loop = spec.mimo
     assert loop.size == 2 and loop.diagonal and loop.rational
     assert loop.controller == (("G1", None), (None, "G2"))
@@ -113,7 +113,7 @@ def test_a_single_loop_keeps_the_specs_expressions_as_its_stability_functions(pa
     assert paper_spec.stability_functions() == {it.expr_name: it.expr for it in paper_spec.specs}
 
 
-def issue_member_systems(spec, family, i, design):
+def documented_member_systems(spec, family, i, design):
     v = {k: float(family.values[k][i]) for k in ("k1", "k2", "a", "b", "c12", "c21")}
     # minimal: P = K·diag(1/(s + a), 1/(s + b)), McMillan degree 2
     P = control.ss(np.diag([-v["a"], -v["b"]]), np.eye(2), [[v["k1"], v["c12"]], [v["c21"], v["k2"]]], np.zeros((2, 2)))
@@ -123,7 +123,7 @@ def issue_member_systems(spec, family, i, design):
 
 
 def test_2x2_elements_equal_python_control_feedback_on_random_members():
-    spec = qftopt.load_spec(issue_spec(specs=[
+    spec = qftopt.load_spec(documented_spec(specs=[
         {"name": n, "kind": "upper", "expr": e, "bound": 100, "omega": {"min": 0.01, "max": 100}}
         for n, e in [("a", "S[1,2]"), ("b", "T[2,1]"), ("c", "SP[1,1]"), ("d", "GS[2,1]"), ("e", "L[1]"),
                      ("f", "S[2,2]"), ("g", "T[1,1]"), ("h", "SP[2,1]"), ("i", "GS[1,2]")]]))
@@ -136,7 +136,7 @@ def test_2x2_elements_equal_python_control_feedback_on_random_members():
                   "G2_kp": rng.uniform(0.5, 20), "G2_ki": rng.uniform(0.1, 20)}
         ours = qftopt_elements(spec, family, design, omega, names + ["L[1]", "L[2]"])
         for m in range(len(family)):
-            P, G = issue_member_systems(spec, family, m, design)
+            P, G = documented_member_systems(spec, family, m, design)
             ref = {k: response(v, omega) for k, v in closed_loop_elements(P, G).items()}
             for name in names:
                 kind, i, j = name[:name.index("[")], int(name[-4]), int(name[-2])
@@ -153,8 +153,8 @@ def test_2x2_closed_loop_poles_equal_the_minimal_interconnection_and_so_do_the_v
     index), the others stable for moderate gains. Per member, the roots of the characteristic
     polynomial equal the eigenvalues of python-control's closed loop on a minimal realization,
     and the checker's verdict on the design members equals theirs."""
-    params = dict(ISSUE_PARAMETERS, c12={"min": 0.3, "max": 2.0}, c21={"min": 0.2, "max": 2.0})
-    spec = qftopt.load_spec(issue_spec(parameters=params))
+    params = dict(DOCUMENTED_PARAMETERS, c12={"min": 0.3, "max": 2.0}, c21={"min": 0.2, "max": 2.0})
+    spec = qftopt.load_spec(documented_spec(parameters=params))
     family = mem.random_members(spec, 12, seed=5)
     rng = np.random.default_rng(9)
     seen = set()
@@ -165,7 +165,7 @@ def test_2x2_closed_loop_poles_equal_the_minimal_interconnection_and_so_do_the_v
                   "G2_kp": rng.uniform(0, 100), "G2_ki": rng.uniform(0.1, 100)}
         chi = transfer_functions(spec, family, design, spec.stability_functions())["characteristic"]
         for m in range(len(family)):
-            P, G = issue_member_systems(spec, family, m, design)
+            P, G = documented_member_systems(spec, family, m, design)
             want = np.sort_complex(control.feedback(P * G, np.eye(2)).poles())
             got = np.sort_complex(chi.member(m)[2])
             np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-9)
@@ -173,7 +173,7 @@ def test_2x2_closed_loop_poles_equal_the_minimal_interconnection_and_so_do_the_v
         design_members = mem.design_members(spec)
         stable = []
         for m in range(len(design_members)):
-            P, G = issue_member_systems(spec, design_members, m, design)
+            P, G = documented_member_systems(spec, design_members, m, design)
             stable.append(bool(np.all(control.feedback(P * G, np.eye(2)).poles().real < 0)))
         assert qftopt.check(spec, design, settings).stable == all(stable)
     assert seen == {True, False}  # both verdicts were exercised
@@ -237,7 +237,7 @@ def test_a_plant_pole_no_loop_sees_stays_a_closed_loop_pole():
     """P = [[1/(s+1), 1/(s-1)], [0, 1/(s+2)]] with a diagonal controller: the unstable pole of
     P[1,2] is in no principal minor, so det(I + PG) never shows it (a decentralized fixed mode);
     the characteristic polynomial keeps it for every controller."""
-    data = issue_spec(plant=[["1/(s + 1)", "1/(s - 1)"], [0, "1/(s + 2)"]], parameters={"q": 1})
+    data = documented_spec(plant=[["1/(s + 1)", "1/(s - 1)"], [0, "1/(s + 2)"]], parameters={"q": 1})
     spec = qftopt.load_spec(data)
     design = {"G1_kp": 5.0, "G1_ki": 2.0, "G2_kp": 3.0, "G2_ki": 1.0}
     chi = transfer_functions(spec, mem.nominal(spec), design, spec.stability_functions())["characteristic"]
@@ -331,14 +331,14 @@ def test_delayed_loop_nyquist_verdicts_equal_pade_models():
     ({"plant": [["k1*G1_kp/(s + a)", 0], [0, "1/(s+1)"]]}, "plant[0][0]", "not on tunables"),
 ])
 def test_bad_loop_input_is_one_spec_error_with_the_key_path(change, path, words):
-    err = error_of(issue_spec(**change))
+    err = error_of(documented_spec(**change))
     assert err.path == path and words in err.message, str(err)
     assert "\n" not in str(err)
 
 
 def test_bad_loop_input_on_the_command_line_is_one_line_and_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
-    data = issue_spec(specs=[{"name": "x", "kind": "upper", "expr": "S[3,1]", "bound": 1,
+    data = documented_spec(specs=[{"name": "x", "kind": "upper", "expr": "S[3,1]", "bound": 1,
                               "omega": {"min": 1, "max": 2}}])
     bad.write_text(yaml.safe_dump(data))
     out = subprocess.run([sys.executable, "-m", "qftopt.cli", "check", str(bad)], capture_output=True, text=True)
@@ -351,13 +351,13 @@ def test_bad_loop_input_on_the_command_line_is_one_line_and_exit_2(tmp_path):
 
 
 def test_2x2_solve_is_verified_and_its_verdict_is_python_controls():
-    data = issue_spec(check={"random_members": 200}, solve={"starts": 2, "screen_points": 64})
+    data = documented_spec(check={"random_members": 200}, solve={"starts": 2, "screen_points": 64})
     result = qftopt.solve(data, progress=None)
     assert result.status == "verified"
     spec = qftopt.load_spec(data)
     family = mem.design_members(spec)
     for m in range(len(family)):
-        P, G = issue_member_systems(spec, family, m, result.design)
+        P, G = documented_member_systems(spec, family, m, result.design)
         assert np.all(control.feedback(P * G, np.eye(2)).poles().real < 0)
         S11 = response(closed_loop_elements(P, G)["S"], np.logspace(-2, 2, 200))[0, 0]
         assert np.abs(S11).max() <= 1.6 * 10 ** (0.01 / 20)
@@ -407,9 +407,9 @@ def test_measured_entry_nyquist_verdicts_equal_the_rational_plants(tmp_path):
 
 @pytest.mark.slow
 def test_2x2_certified():
-    """The issue's 2 × 2 with a PI design: every spec and the characteristic polynomial are
+    """The documented 2 × 2 with a PI design: every spec and the characteristic polynomial are
     proved over the whole box (the checker finds +4.085 and +7.670 dB at its worst members)."""
-    data = issue_spec(certify={"executor": "serial"})
+    data = documented_spec(certify={"executor": "serial"})
     design = {"G1_kp": 2.0, "G1_ki": 1.0, "G2_kp": 3.0, "G2_ki": 0.5}
     from qftopt.certify import certify
 
@@ -431,11 +431,11 @@ def test_each_loops_chart_shows_its_equivalent_loop_and_the_specs_margins_on_it(
     from qftopt.views import loops
     from qftopt.views.settings import nominal_loop
 
-    spec = qftopt.load_spec(issue_spec())
+    spec = qftopt.load_spec(documented_spec())
     design = {"G1_kp": 2.0, "G1_ki": 1.0, "G2_kp": 3.0, "G2_ki": 0.5}
     omega = np.array([0.05, 0.7, 3.0, 20.0])
     nom = mem.nominal(spec)
-    P, G = issue_member_systems(spec, nom, 0, design)
+    P, G = documented_member_systems(spec, nom, 0, design)
     S = response(closed_loop_elements(P, G)["S"], omega)
     for i in (0, 1):
         ours = nominal_loop(spec, design, loops.loop_settings(spec, i), omega)
@@ -448,7 +448,7 @@ def test_each_loops_chart_shows_its_equivalent_loop_and_the_specs_margins_on_it(
     for w in b.omega:
         worst = np.inf
         for m in range(len(template.family)):
-            Pm, Gm = issue_member_systems(spec, template.family, m, design)
+            Pm, Gm = documented_member_systems(spec, template.family, m, design)
             s11 = response(closed_loop_elements(Pm, Gm)["S"], [w])[0, 0, 0]
             worst = min(worst, 20 * np.log10(1.6) - 20 * np.log10(abs(s11)))
         direct.append(worst)

@@ -19,7 +19,7 @@ from qftopt.spec import members as mem
 from qftopt.spec.format import load_spec
 from qftopt.verify.margins import member_margins
 
-ISSUE_FORMS = """
+DOCUMENTED_FORMS = """
 name: forms
 parameters:
   k: {min: 1, max: 4, nominal: 2}
@@ -49,7 +49,7 @@ objective: kp
 @pytest.fixture(scope="module")
 def forms(tmp_path_factory):
     path = tmp_path_factory.mktemp("forms") / "forms.yaml"
-    path.write_text(ISSUE_FORMS)
+    path.write_text(DOCUMENTED_FORMS)
     return load_spec(str(path))
 
 

@@ -18,7 +18,7 @@ from qftopt.spec.format import CheckSettings
 
 QUICK = CheckSettings(random_members=20, worst_case_search=False, instability_search=False)
 
-ISSUE_YAML = """
+DOCUMENTED_YAML = """
 sampling_time: 0.01            # s; the loop is sampled: ZOH at the plant input, sampler at its output
 computation_delay: 1           # optional, whole samples of delay from sample to output (default 0)
 controller:
@@ -36,9 +36,9 @@ objective: C_k
 """
 
 
-def test_the_issues_yaml_loads_as_written(tmp_path):
+def test_the_documented_yaml_loads_as_written(tmp_path):
     path = tmp_path / "digital.yaml"
-    path.write_text(ISSUE_YAML)
+    path.write_text(DOCUMENTED_YAML)
     spec = qftopt.load_spec(str(path))
     loop = spec.sampled
     assert loop.sampling_time == 0.01 and loop.computation_delay == 1
@@ -159,7 +159,7 @@ def test_a_range_above_nyquist_names_its_key():
 
 @pytest.mark.parametrize("method", ["zoh", "matched"])
 def test_maps_not_implemented_are_refused_with_their_key(method):
-    data = yaml.safe_load(ISSUE_YAML)
+    data = yaml.safe_load(DOCUMENTED_YAML)
     data["controller"][0]["discretization"] = method
     with pytest.raises(SpecError, match=r"controller\[0\]\.discretization: the .* map is not implemented"):
         qftopt.load_spec(data)
@@ -173,7 +173,7 @@ def test_response_kinds_are_refused_in_a_sampled_loop_with_their_key():
 
 
 def test_sampled_keys_need_sampling_time():
-    data = yaml.safe_load(ISSUE_YAML)
+    data = yaml.safe_load(DOCUMENTED_YAML)
     data.pop("sampling_time")
     with pytest.raises(SpecError, match="computation_delay: computation_delay needs sampling_time"):
         qftopt.load_spec(data)

@@ -22,6 +22,7 @@ import numpy as np
 
 from qftopt.errors import SpecError
 from qftopt.evaluate.hold import warp, zoh_forms
+from qftopt.expressions import expr as ex
 from qftopt.expressions.zpk import NotRational, Zpk, s_variable
 from qftopt.spec.sampled import HELD, W
 
@@ -61,7 +62,6 @@ def response(spec, name: str, values: Mapping, s: np.ndarray) -> np.ndarray:
             return _per_member(forms, nu)
         return forms(np.ravel(nu))
     from qftopt.evaluate.response import _leaf_factory, _measured_response
-    from qftopt.expressions import expr as ex
 
     leaf = _leaf_factory(spec, values, {}, s, ex.NUMPY, {},
                          measured=lambda block: _measured_response(spec, block, values, s))
@@ -102,9 +102,8 @@ def form(spec, name: str, family, measured_as_one: bool = False) -> Zpk:
     if name in loop.held and measured_as_one:
         from qftopt.evaluate.hold import delay_factor
         from qftopt.expressions.zpk import ZpkOps
-        from qftopt.spec.sampled import reached
 
-        k = sum(spec.measured[b].origin_poles for b in reached(spec, loop.held[name]) & set(spec.measured))
+        k = sum(spec.measured[b].origin_poles for b in ex.reachable_names(loop.held[name], spec.blocks) & set(spec.measured))
         ops = ZpkOps(n)
         return ops.mul(ops.power(s_variable(n), -k), delay_factor(n, np.full(n, loop.computation_delay), loop.sampling_time))
     what = "continuous path" if name in loop.continuous else "measured path"
@@ -224,7 +223,6 @@ def _compute(spec, names: list, values: dict) -> dict:
 
 
 def _text(node) -> str:
-    from qftopt.expressions import expr as ex
 
     return ex.to_text(node)
 

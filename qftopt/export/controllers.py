@@ -143,12 +143,11 @@ def _runs_in_the_loop(spec, name: str) -> bool:
     """A controller block to implement: one with tunables, or a fixed discrete block in ``loop.L``
     (a fixed block elsewhere, such as a discrete unit that routes a disturbance through the hold,
     describes the plant's side)."""
-    from qftopt.spec.sampled import reached
 
-    if reached(spec, spec.blocks[name]) & set(spec.tunables):
+    if ex.reachable_names(spec.blocks[name], spec.blocks) & set(spec.tunables):
         return True
     text = spec.loop_text.get("L")
-    return text is not None and name in reached(spec, ex.parse(text))
+    return text is not None and name in ex.reachable_names(ex.parse(text), spec.blocks)
 
 
 def _after_the_fact(spec, design: dict, T: float, method: str, prewarp: float | None) -> dict:
@@ -182,7 +181,6 @@ def _after_the_fact(spec, design: dict, T: float, method: str, prewarp: float | 
 
 def _controller_block(spec, name: str) -> bool:
     """A block of tunables (and ``s``) only."""
-    from qftopt.spec.sampled import reached
 
-    names = reached(spec, spec.blocks[name])
+    names = ex.reachable_names(spec.blocks[name], spec.blocks)
     return bool(names & set(spec.tunables)) and not names & (set(spec.parameters) | set(spec.measured))

@@ -288,6 +288,30 @@ def names(node: Node) -> set[str]:
     return set()
 
 
+def reachable_names(node: Node, blocks: Mapping[str, Node]) -> set[str]:
+    """Every name an expression reaches through the named ``blocks`` (the block names included).
+
+    Parameters
+    ----------
+    node : Node
+    blocks : mapping
+        Block name → its expression.
+
+    Returns
+    -------
+    set of str
+    """
+    seen: set = set()
+    todo = list(names(node))
+    while todo:
+        n = todo.pop()
+        if n not in seen:
+            seen.add(n)
+            if n in blocks:
+                todo.extend(names(blocks[n]))
+    return seen
+
+
 def substitute(node: Node, definitions: Mapping[str, Node]) -> Node:
     """Replace names by their definitions, recursively (definitions must be acyclic)."""
     if isinstance(node, Name):

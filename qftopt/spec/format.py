@@ -512,12 +512,12 @@ class Spec:
     def measured_in(self, node) -> list:
         """The measured blocks an expression reaches (through its blocks and, in a sampled
         spec, its held and continuous paths), sorted."""
-        names = _transitive_names(node, self.blocks)
+        names = ex.reachable_names(node, self.blocks)
         if self.sampled is not None:
             for name in names & self.sampled.leaves:
                 path = self.sampled.held.get(name, self.sampled.continuous.get(name))
                 if path is not None:
-                    names |= _transitive_names(path, self.blocks)
+                    names |= ex.reachable_names(path, self.blocks)
         return sorted(set(self.measured) & names)
 
     @property
@@ -773,9 +773,9 @@ def _build(data: Mapping, file: str) -> Spec:
     specs = [item for item in specs if not is_response(item)]
     if measured:
         for item in responses:
-            if set(measured) & _transitive_names(item.expr, blocks):
+            if set(measured) & ex.reachable_names(item.expr, blocks):
                 raise SpecError(f"a {item.kind!r} spec needs a rational model of its expression; it reaches the "
-                                f"measured block(s) {sorted(set(measured) & _transitive_names(item.expr, blocks))}",
+                                f"measured block(s) {sorted(set(measured) & ex.reachable_names(item.expr, blocks))}",
                                 f"{item.origin.path}.kind")
         specs = _measured_ranges(specs, blocks, measured, notes)
     objective_text = data.get("objective")
@@ -1151,7 +1151,7 @@ def _measured_ranges(items: list, blocks: dict, measured: dict, notes: list) -> 
     out = []
     for item in items:
         path = item.origin.path
-        if item.expr is None or item.omega is None or not (_transitive_names(item.expr, blocks) & set(measured)):
+        if item.expr is None or item.omega is None or not (ex.reachable_names(item.expr, blocks) & set(measured)):
             out.append(item)
             continue
         lo, hi = max(item.omega.min, data[0]), min(item.omega.max, data[-1])
@@ -1206,7 +1206,7 @@ def _blocks(data: Any, parameters: dict, tunables: dict, measured: dict | None =
 def _check_delays(node, blocks: dict, tunables: Mapping, path: str) -> None:
     """A delay ``exp(-tau*s)`` may depend on parameters, not on tunables (not through blocks either)."""
     for d in ex.delays(node):
-        tuned = _transitive_names(ex.delay_time(d.argument), blocks) & set(tunables)
+        tuned = ex.reachable_names(ex.delay_time(d.argument), blocks) & set(tunables)
         if tuned:
             raise SpecError(f"the delay {ex.to_text(d)} depends on the tunable(s) {sorted(tuned)}; a delay "
                             "may depend on parameters only", path)
@@ -1426,7 +1426,7 @@ def _bound(value: Any, blocks: dict, path: str):
     """A bound as an expression in ``s``: a proper, rational, positive magnitude of ``s`` and numbers."""
     b = ex.parse(value, path)
     _check_magnitude(value, b, path)
-    refs = _transitive_names(b, blocks)
+    refs = ex.reachable_names(b, blocks)
     bad = refs - {ex.S} - set(blocks)
     if bad:
         raise SpecError(f"a bound may use s and numbers (or a block of those) only; unknown or not "
@@ -1467,18 +1467,6 @@ def _check_magnitude(value: Any, node, path: str) -> None:
             if f"{key}_db" in _keys_of_kinds() else f"; a bound of x dB is the magnitude 10**(x/20) "
             f"({10.0 ** (c / 20.0):.4g} for {c:g} dB)")
     raise SpecError(f"expected a magnitude > 0 (the spec compares |f| with |bound|), got {c:g}{hint}", path)
-
-
-def _transitive_names(node, blocks: dict) -> set:
-    out: set = set()
-    todo = list(ex.names(node))
-    while todo:
-        n = todo.pop()
-        if n not in out:
-            out.add(n)
-            if n in blocks:
-                todo.extend(ex.names(blocks[n]))
-    return out
 
 
 def _known_names(node, known: set, path: str) -> None:

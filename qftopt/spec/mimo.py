@@ -140,7 +140,7 @@ class Plan:
                                     f"plant[{i}][{j}]")
         measured = {m: spec.measured[m].origin_poles for m in spec.measured}
         entries = [n for row in self.plant + (self.precompensator or ()) for n in row if n is not None]
-        reached = set(entries).union(*[_reached(spec, ex.Name(n)) for n in entries])
+        reached = set(entries).union(*[ex.reachable_names(ex.Name(n), spec.blocks) for n in entries])
         delayed = any(ex.has_delay(spec.blocks[n], spec.blocks) for n in entries if n in spec.blocks)
         rational = not delayed and not (reached & set(spec.measured))
         ctx = mp.SympyContext(spec.parameters, spec.blocks, measured)
@@ -173,19 +173,8 @@ class Plan:
                         chi, poles, rhp, self.state_space is not None, dict(self.elements))
 
 
-def _reached(spec, node) -> set:
-    seen, todo = set(), list(ex.names(node))
-    while todo:
-        n = todo.pop()
-        if n not in seen:
-            seen.add(n)
-            if n in spec.blocks:
-                todo.extend(ex.names(spec.blocks[n]))
-    return seen
-
-
 def _reaches(spec, node, names: set) -> bool:
-    return node is not None and bool(_reached(spec, node) & names)
+    return node is not None and bool(ex.reachable_names(node, spec.blocks) & names)
 
 
 # --------------------------------------------------------------------------- expansion

@@ -74,21 +74,9 @@ def _excess(deg: tuple) -> str:
     return f"{n} more zero{'s' if n > 1 else ''} than poles"
 
 
-def _reached(spec, node) -> set:
-    """Every name an expression reaches through its blocks (and the blocks themselves)."""
-    seen, todo = set(), list(ex.names(node))
-    while todo:
-        n = todo.pop()
-        if n not in seen:
-            seen.add(n)
-            if n in spec.blocks:
-                todo.extend(ex.names(spec.blocks[n]))
-    return seen
-
-
 def _depends(spec, node) -> tuple:
     """(tunables, parameters or measured blocks) an expression reaches through its blocks."""
-    seen = _reached(spec, node)
+    seen = ex.reachable_names(node, spec.blocks)
     return seen & set(spec.tunables), seen & (set(spec.parameters) | set(spec.measured))
 
 
@@ -122,7 +110,7 @@ def check_proper(spec) -> None:
         if deg is None or deg[0] <= deg[1]:
             continue
         name = path.split(".", 1)[1]
-        built = sorted((_reached(spec, node) | {name}) & set(structured))  # the controller entries in it
+        built = sorted((ex.reachable_names(node, spec.blocks) | {name}) & set(structured))  # the controller entries in it
         if built:
             entries = ", ".join(f"controller[{structured[b]}] ({b})" for b in built)
             spec.notes.append(f"{path}: improper as asked ({_excess(deg)}, from {entries}): its gain grows "

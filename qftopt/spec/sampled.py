@@ -303,13 +303,13 @@ def _measured_paths(spec, held: dict, continuous: dict) -> dict:
     sampled data are a whole path, up to constant factors; they never stand in a continuous path)."""
     out = {}
     for name, node in held.items():
-        blocks = sorted(reached(spec, node) & set(spec.measured))
+        blocks = sorted(ex.reachable_names(node, spec.blocks) & set(spec.measured))
         if not blocks:
             continue
         flags = {spec.measured[b].sampled for b in blocks}
         if flags == {True}:
-            rest = reached(spec, node) - set(blocks)
-            dynamic = "s" in rest or any("s" in reached(spec, spec.blocks[b]) for b in rest if b in spec.blocks)
+            rest = ex.reachable_names(node, spec.blocks) - set(blocks)
+            dynamic = "s" in rest or any("s" in ex.reachable_names(spec.blocks[b], spec.blocks) for b in rest if b in spec.blocks)
             if len(blocks) > 1 or dynamic:
                 raise SpecError(f"the sampled data of {', '.join(blocks)} are the response of a whole path from "
                                 f"the hold to a sampler, but the path {ex.to_text(node)} has more dynamics; measure "
@@ -319,7 +319,7 @@ def _measured_paths(spec, held: dict, continuous: dict) -> dict:
             raise SpecError(f"the path {ex.to_text(node)} holds sampled and continuous data", f"blocks.{blocks[0]}.sampled")
         out[name] = flags == {True}
     for node in continuous.values():
-        for b in sorted(reached(spec, node) & set(spec.measured)):
+        for b in sorted(ex.reachable_names(node, spec.blocks) & set(spec.measured)):
             if spec.measured[b].sampled:
                 raise SpecError(f"{b} is measured as a sampled response, but it stands in a path that no "
                                 "controller drives (continuous at s = jω)", f"blocks.{b}.sampled")
@@ -351,7 +351,7 @@ def _controllers(spec, data: Mapping, T: float) -> dict:
             entries[entry.get("name")] = read_discretization(entry["discretization"], f"controller[{i}].discretization", T)
     out = {}
     for name in spec.blocks:
-        names = reached(spec, spec.blocks[name])
+        names = ex.reachable_names(spec.blocks[name], spec.blocks)
         if not names & (set(spec.tunables) | {Z}) and name not in entries:
             continue
         if names & (set(spec.parameters) | set(spec.measured)):
@@ -378,18 +378,6 @@ def _entry_path(data: Mapping, name: str) -> str:
         if isinstance(entry, Mapping) and entry.get("name") == name:
             return f"controller[{i}]"
     return f"blocks.{name}"
-
-
-def reached(spec, node) -> set:
-    """Every name an expression reaches through its blocks."""
-    seen, todo = set(), list(ex.names(node))
-    while todo:
-        n = todo.pop()
-        if n not in seen:
-            seen.add(n)
-            if n in spec.blocks:
-                todo.extend(ex.names(spec.blocks[n]))
-    return seen
 
 
 def _discretized(spec, name: str, controllers: dict, T: float):
@@ -473,7 +461,7 @@ class _Derivation:
             if name in self.controllers or name in spec.tunables:
                 return self.symbol(f"c:{name}", node)
             if name in spec.blocks:
-                if reached(spec, spec.blocks[name]) & set(spec.tunables):   # a mixed block: controllers and plant
+                if ex.reachable_names(spec.blocks[name], spec.blocks) & set(spec.tunables):   # a mixed block: controllers and plant
                     return self.to_sympy(spec.blocks[name], path)
             return self.symbol(f"p:{name}", node)
         if isinstance(node, ex.Neg):

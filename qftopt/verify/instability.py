@@ -143,13 +143,7 @@ def abscissa(tfs: dict, n: int) -> np.ndarray:
     numpy.ndarray
         Shape ``(n,)``; ``-inf`` for a member without poles.
     """
-    out = np.full(n, -np.inf)
-    for tf in tfs.values():
-        poles = tf.poles
-        if poles.shape[1]:
-            re = np.where(np.isnan(poles), -np.inf, poles.real)
-            out = np.maximum(out, re.max(axis=1))
-    return out
+    return _largest_over_poles(tfs, n, lambda poles: poles.real)
 
 
 def clearance(tfs: dict, n: int) -> np.ndarray:
@@ -172,12 +166,18 @@ def clearance(tfs: dict, n: int) -> np.ndarray:
     numpy.ndarray
         Shape ``(n,)``; ``-inf`` for a member without poles.
     """
+    return _largest_over_poles(tfs, n, lambda poles: poles.real - AXIS_RTOL * np.maximum(np.abs(poles), 1.0))
+
+
+def _largest_over_poles(tfs: dict, n: int, value) -> np.ndarray:
+    """Per member, the largest ``value(poles)`` over every pole of ``tfs`` (``nan`` padding
+    skipped); ``-inf`` for a member without poles."""
     out = np.full(n, -np.inf)
     for tf in tfs.values():
         poles = tf.poles
         if poles.shape[1]:
-            right = poles.real - AXIS_RTOL * np.maximum(np.abs(poles), 1.0)
-            out = np.maximum(out, np.where(np.isnan(right), -np.inf, right).max(axis=1))
+            v = value(poles)
+            out = np.maximum(out, np.where(np.isnan(v), -np.inf, v).max(axis=1))
     return out
 
 
